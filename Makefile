@@ -1,0 +1,32 @@
+# The two commands of the README: `make run` and `make test`. Both create .venv when it is
+# missing and install the project into it first.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+OUT ?= results
+
+.PHONY: run test test-fast bench paper clean
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+
+$(STAMP): $(BIN)/python pyproject.toml
+	$(BIN)/python -m pip install --quiet -e '.[test,cluster]'
+	touch $(STAMP)
+
+run: $(STAMP)
+	$(BIN)/papf paper --out $(OUT)/paper
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not statistical"
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/collision_probability.py
+
+clean:
+	rm -rf $(VENV) $(OUT) .pytest_cache

@@ -1,0 +1,129 @@
+"""Probability that an uncertain obstacle lies in the vehicle's danger zone, eq. (12), and its gradient.
+
+The integral is the "2-D probability of collision" of conjunction analysis. Two exact
+one-dimensional forms of it are used, each where it is cheap and certain:
+:mod:`planning.rays` (rays from the obstacle mean, a self-certifying trapezoid rule with an
+exp per node; compiled) for moderate condition numbers, and :mod:`planning.chords` (chords
+along the minor axis, adaptive Gauss–Kronrod with error functions) for every case the
+first does not certify. See ``shared/paper/COLLISION-PROBABILITY.md``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planning import rays
+from planning.chords import chord_gradient, chord_probability
+from planning.validation import check_covariance, check_radius, check_vectors
+
+
+def _prepare(mu_rel, cov, radius):
+    """Validate, broadcast and flatten to (n, 2), (n, 2, 2), (n,) contiguous arrays."""
+    mu = check_vectors(mu_rel, "mu_rel")
+    cov = check_covariance(cov, "cov")
+    radius = check_radius(radius, "radius")
+    if mu.shape[:-1] == cov.shape[:-2] and radius.ndim == 0:  # the planner's call
+        shape = mu.shape[:-1]
+        n = mu.size // 2
+        return (shape, np.ascontiguousarray(mu).reshape(n, 2),
+                np.ascontiguousarray(cov).reshape(n, 2, 2), np.full(n, float(radius)))
+    try:
+        shape = np.broadcast_shapes(mu.shape[:-1], cov.shape[:-2], radius.shape)
+    except ValueError:
+        raise ValueError(
+            f"mu_rel {mu.shape}, cov {cov.shape} and radius {radius.shape} do not broadcast "
+            "to a common batch shape (mu_rel is (..., 2), cov (..., 2, 2))"
+        ) from None
+    mu = np.ascontiguousarray(np.broadcast_to(mu, shape + (2,)).reshape(-1, 2))
+    cov = np.ascontiguousarray(np.broadcast_to(cov, shape + (2, 2)).reshape(-1, 2, 2))
+    radius = np.ascontiguousarray(np.broadcast_to(radius, shape).reshape(-1))
+    return shape, mu, cov, radius
+
+
+def _probability(mu, cov, radius, complement):
+    """p (or q) for flat validated inputs (n, 2), (n, 2, 2), (n,)."""
+    value = np.empty(radius.shape[0])
+    certified = np.empty(radius.shape[0], dtype=np.bool_)
+    rays.probability(mu, cov, radius, complement, value, certified)
+    if not certified.all():
+        rows = np.flatnonzero(~certified)
+        value[rows] = np.clip(chord_probability(mu[rows], cov[rows], radius[rows], complement), 0.0, 1.0)
+    return value
+
+
+def _gradient(mu, cov, radius):
+    grad = np.empty((radius.shape[0], 2))
+    certified = np.empty(radius.shape[0], dtype=np.bool_)
+    rays.gradient(mu, cov, radius, grad, certified)
+    if not certified.all():
+        rows = np.flatnonzero(~certified)
+        grad[rows] = chord_gradient(mu[rows], cov[rows], radius[rows])
+    return grad
+
+
+def collision_probability(mu_rel, cov, radius, *, complement: bool = False):
+    """Probability that an obstacle lies within ``radius`` of the vehicle, eq. (12).
+
+    Parameters
+    ----------
+    mu_rel : (..., 2) array [m]
+        Mean of the obstacle position relative to the vehicle, μ_δ = μ_o − p (eq. 9).
+    cov : (..., 2, 2) array [m²]
+        Covariance Σ_o of the obstacle position; symmetric positive definite.
+    radius : float or (...) array [m]
+        Radius R_s of the danger zone C (eq. 6); positive.
+    complement : bool
+        Return q = 1 − p, computed directly (to full relative accuracy when p → 1)
+        rather than as 1 − p in floating point. Needed for ln(1 − p) in eq. (13).
+
+    Returns
+    -------
+    (...) array
+        p (or q) for each case of the broadcast batch.
+
+    Raises
+    ------
+    ValueError
+        When an argument holds NaN/inf, a covariance is not symmetric positive definite,
+        a radius is not positive, or the shapes do not broadcast.
+
+    References
+    ----------
+    Tam & Anh, eq. (8)–(12). Relative error <= 1e-9 for 1e-12 <= p <= 1 − 1e-9, condition
+    numbers up to 1e4, radius 0.01σ to 100σ (tests/test_collision_accuracy.py).
+    """
+    shape, mu, cov, radius = _prepare(mu_rel, cov, radius)
+    return _probability(mu, cov, radius, complement).reshape(shape)
+
+
+def collision_probability_gradient(mu_rel, cov, radius, *, with_probability: bool = False):
+    """Exact gradient of p (eq. 12) with respect to the vehicle position.
+
+    ∇_p p = −∂p/∂μ_δ is the density integrated over the circle |δ| = R_s times the
+    outward normal (Leibniz rule), equivalently p Σ⁻¹(μ_δ − m) with m = E[δ | |δ| <= R_s].
+    It is computed as that boundary integral by the trapezoid rule where the rule certifies
+    itself, and otherwise as the derivative of the minor-axis chord integral with respect
+    to the offsets, on adaptive nodes (no subtraction, so no cancellation as p → 1).
+    At zero offset it is 0 by symmetry.
+
+    Parameters
+    ----------
+    mu_rel, cov, radius
+        As for :func:`collision_probability`.
+    with_probability : bool
+        Also return p.
+
+    Returns
+    -------
+    (..., 2) array [1/m], or (p, gradient) with ``with_probability``.
+
+    References
+    ----------
+    Tam & Anh, eq. (12), (14); the paper's eq. (15) differentiates the density at one
+    point instead (see NOTES.md).
+    """
+    shape, mu, cov, radius = _prepare(mu_rel, cov, radius)
+    grad = _gradient(mu, cov, radius).reshape(shape + (2,))
+    if with_probability:
+        return _probability(mu, cov, radius, False).reshape(shape), grad
+    return grad

@@ -1,0 +1,279 @@
+"""Compiled fast path for eq. (12) and its gradient: rays from the obstacle mean.
+
+Along a ray μ_δ + r e from the obstacle mean the density is exp(−k r²/2)/(2π√|Σ|) with
+k = eᵀΣ⁻¹e, so the radial part of eq. (12) between the ray's entry and exit radii
+r₁ < r₂ is closed form, (e^{−k r₁²/2} − e^{−k r₂²/2})/k: one exp and one expm1 per node,
+no error function. What is left is an integral over the ray's angle:
+
+* mean outside the disk (``_cone``): the rays that meet the disk form a cone. The ray at
+  angle α from the direction to the disk centre passes it at distance m sin α = R sin φ;
+  in φ the entry/exit radii are m cos α ∓ R cos φ and dα/dφ = R cos φ/(m cos α). The
+  integrand vanishes like cos²φ at the tangent rays φ = ±π/2, and its analytic
+  continuation obeys f(π − φ) = f(φ) (r₁ and r₂ swap roles), so it is half of a periodic
+  analytic integral;
+* mean inside the disk (``_disk``): every ray leaves once, at r₂; periodic in angle.
+
+Periodic analytic integrands make the trapezoid rule converge geometrically, and the rules
+with half and a quarter of the nodes (nested, so free) measure the rate: a case is
+accepted when the extrapolated error is below ``RTOL`` (see ``_converged``).
+Cases the rule does not certify within ``MAX_NODES`` are flagged, and the caller computes
+them by the general chord method. The gradient is the boundary integral
+∇_p p = R ∮ N(R u(θ); μ_δ, Σ) u(θ) dθ, an entire periodic integrand, by the same rule.
+
+The per-node work is a few flops, so the kernels are compiled with numba: the planner
+calls them once per step for a handful of obstacles, where NumPy's per-call overhead
+would cost more than the arithmetic.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+# Largest condition number of Σ for which the ray rules are tried; beyond it the
+# integrand can be a needle in angle that a coarse rule might step over.
+MAX_CONDITION = 50.0
+# Accept a trapezoid sum when its extrapolated error is below RTOL (relative) and its
+# difference from the halved rule below SANITY (see ``_converged``).
+RTOL = 1e-11
+SANITY = 1e-9
+SANITY_CIRCLE = 1e-8  # the gradient is wanted to ~1e-9 only
+# Below this a value counts as zero for the acceptance test (p < 1e-12 is not promised
+# relative accuracy; 1e-24 keeps it anyway for a further twelve decades).
+ATOL = 1e-24
+MAX_NODES = 512
+# Exponents are clipped so that underflow never produces subnormal numbers, which are
+# slow; e^{-700} ≈ 1e-304 is far below anything reported.
+MIN_EXPONENT = -700.0
+
+_ANGLES = 2.0 * np.pi * np.arange(MAX_NODES) / MAX_NODES
+_COS = np.cos(_ANGLES)
+_SIN = np.sin(_ANGLES)
+_TWO_PI = 2.0 * math.pi
+
+
+@numba.njit(cache=True, fastmath=False)
+def _frame(mx, my, sxx, sxy, syy, inside):
+    """Σ⁻¹ as a quadratic form in the basis (e0, e0⊥): e0 points from the mean to the
+    disk centre (outside) or along μ_δ, to the nearest boundary (inside)."""
+    m = math.hypot(mx, my)
+    if m > 0.0:
+        ex, ey = mx / m, my / m
+    else:
+        ex, ey = 1.0, 0.0
+    if not inside:
+        ex, ey = -ex, -ey
+    det = sxx * syy - sxy * sxy
+    k00 = (syy * ex * ex - 2.0 * sxy * ex * ey + sxx * ey * ey) / det
+    k11 = (syy * ey * ey + 2.0 * sxy * ex * ey + sxx * ex * ex) / det
+    k01 = ((sxx - syy) * ex * ey + sxy * (ey * ey - ex * ex)) / det
+    return m, k00, k01, k11
+
+
+@numba.njit(cache=True)
+def _cone_value(R, m, k00, k01, k11, sin_phi, cos_phi):
+    s = (R / m) * sin_phi
+    c = math.sqrt(1.0 - s * s)
+    k = k00 * c * c + 2.0 * k01 * c * s + k11 * s * s
+    mc = m * c
+    root = R * cos_phi
+    r1 = (m * m - R * R) / (mc + root)  # r₁ r₂ = m² − R², no cancellation at tangents
+    entry = -0.5 * k * r1 * r1
+    if entry < MIN_EXPONENT:
+        return 0.0
+    # e^{−k r₁²/2} − e^{−k r₂²/2}, with r₂² − r₁² = 4 m cos α R cos φ
+    return (root / mc) * math.exp(entry) * -math.expm1(-2.0 * k * mc * root) / k
+
+
+@numba.njit(cache=True)
+def _converged(coarser, coarse, fine, scale, sanity):
+    """Whether the trapezoid sum ``fine`` (n nodes) is within RTOL·scale of the integral.
+
+    For a geometric rate, err(n) ≈ d₂·(d₂/d₁)² with d₂ = |T_n − T_{n/2}| and
+    d₁ = |T_{n/2} − T_{n/4}|; a difference that does not shrink is never accepted, and d₂
+    itself must be below ``sanity`` so that a fast start that then stalls (a far, large
+    feature resolved before a near, small one) is not extrapolated.
+    """
+    d1 = abs(coarse - coarser)
+    d2 = abs(fine - coarse)
+    if d2 > sanity * scale + ATOL:
+        return False
+    if d2 >= d1:
+        return d2 <= RTOL * scale + ATOL
+    ratio = d2 / d1
+    return d2 * ratio * ratio <= RTOL * scale + ATOL
+
+
+@numba.njit(cache=True)
+def _cone(R, m, k00, k01, k11):
+    """∫ over φ in [−π/2, π/2] (without the 1/(2π√|Σ|) factor), and whether certified.
+
+    Node j of the n-interval rule is φ = −π/2 + πj/n; with the 512-point circle table,
+    sin φ = −cos(2πj'/512) and cos φ = sin(2πj'/512) for j' = j·256/n.
+    """
+    n = 32
+    stride = (MAX_NODES // 2) // n
+    total = coarse = coarser = 0.0
+    for j in range(1, n):  # the end points contribute 0
+        v = _cone_value(R, m, k00, k01, k11, -_COS[j * stride], _SIN[j * stride])
+        total += v
+        if j % 2 == 0:
+            coarse += v
+            if j % 4 == 0:
+                coarser += v
+    h = math.pi / n
+    t0, t1, t2 = coarser * 4.0 * h, coarse * 2.0 * h, total * h
+    while True:
+        if _converged(t0, t1, t2, abs(t2), SANITY):
+            return t2, True
+        if 2 * n > MAX_NODES // 2:
+            return t2, False
+        # the doubled rule's new nodes sit half-way between the old ones
+        half_stride = stride // 2
+        extra = 0.0
+        for j in range(n):
+            i = (2 * j + 1) * half_stride
+            extra += _cone_value(R, m, k00, k01, k11, -_COS[i], _SIN[i])
+        n *= 2
+        stride = half_stride
+        t0, t1, t2 = t1, t2, 0.5 * t2 + extra * (math.pi / n)
+
+
+@numba.njit(cache=True)
+def _disk_value(R, m, k00, k01, k11, c, s, complement):
+    k = k00 * c * c + 2.0 * k01 * c * s + k11 * s * s
+    mc = m * c
+    root = math.sqrt(R * R - m * m * s * s)
+    if mc > 0.0:
+        r2 = (R * R - m * m) / (mc + root)
+    else:
+        r2 = root - mc
+    e = -0.5 * k * r2 * r2
+    if complement:
+        return 0.0 if e < MIN_EXPONENT else math.exp(e) / k
+    return -math.expm1(e) / k
+
+
+@numba.njit(cache=True)
+def _disk(R, m, k00, k01, k11, complement):
+    """∫ over ψ in [0, 2π) (without the 1/(2π√|Σ|) factor), and whether certified."""
+    n = 64
+    stride = MAX_NODES // n
+    total = coarse = coarser = 0.0
+    for j in range(n):
+        i = j * stride
+        v = _disk_value(R, m, k00, k01, k11, _COS[i], _SIN[i], complement)
+        total += v
+        if j % 2 == 0:
+            coarse += v
+            if j % 4 == 0:
+                coarser += v
+    h = _TWO_PI / n
+    t0, t1, t2 = coarser * 4.0 * h, coarse * 2.0 * h, total * h
+    while True:
+        if _converged(t0, t1, t2, abs(t2), SANITY):
+            return t2, True
+        if 2 * n > MAX_NODES:
+            return t2, False
+        half_stride = stride // 2
+        extra = 0.0
+        for j in range(n):
+            i = (2 * j + 1) * half_stride
+            extra += _disk_value(R, m, k00, k01, k11, _COS[i], _SIN[i], complement)
+        n *= 2
+        stride = half_stride
+        t0, t1, t2 = t1, t2, 0.5 * t2 + extra * (_TWO_PI / n)
+
+
+@numba.njit(cache=True)
+def probability(mu, cov, radius, complement, out, certified):
+    """p (or q) for each case into ``out``; ``certified[i]`` is False where the caller
+    must use the general method instead. Inputs: (n, 2), (n, 2, 2), (n,), validated."""
+    for i in range(radius.shape[0]):
+        sxx, sxy, syy = cov[i, 0, 0], cov[i, 0, 1], cov[i, 1, 1]
+        det = sxx * syy - sxy * sxy
+        lam_max = 0.5 * (sxx + syy) + math.hypot(0.5 * (sxx - syy), sxy)
+        if lam_max * lam_max > MAX_CONDITION * det:
+            certified[i] = False
+            continue
+        R = radius[i]
+        mx, my = mu[i, 0], mu[i, 1]
+        inside = mx * mx + my * my < R * R
+        m, k00, k01, k11 = _frame(mx, my, sxx, sxy, syy, inside)
+        norm = 1.0 / (_TWO_PI * math.sqrt(det))
+        if inside:
+            value, ok = _disk(R, m, k00, k01, k11, complement)
+            value *= norm
+        else:
+            value, ok = _cone(R, m, k00, k01, k11)
+            value *= norm
+            if complement:
+                value = 1.0 - value  # p < 1/2 with the mean outside: no digits lost
+        out[i] = min(max(value, 0.0), 1.0)
+        certified[i] = ok
+
+
+@numba.njit(cache=True)
+def _circle_sums(R, mx, my, a, b, c, first, step, count):
+    """Σ N·cos θ, Σ N·sin θ, Σ N over table nodes first, first + step, … (count of them),
+    N the density up to its normalisation; also the same sums over every second and every
+    fourth of those nodes."""
+    gx = gy = w = 0.0
+    hx = hy = qx = qy = 0.0
+    for j in range(count):
+        k = first + j * step
+        dx, dy = R * _COS[k] - mx, R * _SIN[k] - my
+        d = math.exp(-(a * dx * dx + b * dx * dy + c * dy * dy))
+        gx += d * _COS[k]
+        gy += d * _SIN[k]
+        w += d
+        if j % 2 == 0:
+            hx += d * _COS[k]
+            hy += d * _SIN[k]
+            if j % 4 == 0:
+                qx += d * _COS[k]
+                qy += d * _SIN[k]
+    return gx, gy, w, hx, hy, qx, qy
+
+
+@numba.njit(cache=True)
+def gradient(mu, cov, radius, out, certified):
+    """∇_p p = R ∮ N(R u(θ); μ_δ, Σ) u(θ) dθ into ``out`` (n, 2), trapezoid rule.
+
+    A component that is 0 by symmetry is judged against the circle's mass ∮ N R dθ."""
+    for i in range(radius.shape[0]):
+        sxx, sxy, syy = cov[i, 0, 0], cov[i, 0, 1], cov[i, 1, 1]
+        det = sxx * syy - sxy * sxy
+        a, b, c = 0.5 * syy / det, -sxy / det, 0.5 * sxx / det
+        R = radius[i]
+        mx, my = mu[i, 0], mu[i, 1]
+        n = 32
+        stride = MAX_NODES // n
+        gx, gy, w, hx, hy, qx, qy = _circle_sums(R, mx, my, a, b, c, 0, stride, n)
+        h = _TWO_PI / n
+        x0, x1, x2 = qx * 4.0 * h, hx * 2.0 * h, gx * h
+        y0, y1, y2 = qy * 4.0 * h, hy * 2.0 * h, gy * h
+        mass = w * h
+        ok = False
+        while True:
+            scale = math.hypot(x2, y2) + 1e-3 * mass
+            if (_converged(x0, x1, x2, scale, SANITY_CIRCLE)
+                    and _converged(y0, y1, y2, scale, SANITY_CIRCLE)):
+                ok = True
+                break
+            if 2 * n > MAX_NODES:
+                break
+            half_stride = stride // 2
+            ex, ey, ew, _, _, _, _ = _circle_sums(R, mx, my, a, b, c, half_stride, stride, n)
+            n *= 2
+            stride = half_stride
+            h = _TWO_PI / n
+            x0, x1, x2 = x1, x2, 0.5 * x2 + ex * h
+            y0, y1, y2 = y1, y2, 0.5 * y2 + ey * h
+            mass = 0.5 * mass + ew * h
+        norm = R / (_TWO_PI * math.sqrt(det))
+        out[i, 0] = x2 * norm
+        out[i, 1] = y2 * norm
+        certified[i] = ok

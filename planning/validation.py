@@ -1,0 +1,101 @@
+"""Input checks shared by the planning math: each names the argument and the defect."""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+# Relative asymmetry tolerated in a covariance (round-off from a filter update).
+SYMMETRY_RTOL = 1e-9
+
+_DEFECTS = {
+    1: "holds NaN or infinite values",
+    2: "is not symmetric: Σ[0,1] != Σ[1,0]",
+    3: "is not positive definite",
+}
+
+
+@numba.njit(cache=True)
+def _covariance_defect(flat):
+    """(code, index) of the first defective 2×2 matrix in ``flat`` (n, 2, 2); code 0 if none."""
+    for i in range(flat.shape[0]):
+        sxx, sxy, syx, syy = flat[i, 0, 0], flat[i, 0, 1], flat[i, 1, 0], flat[i, 1, 1]
+        if not (math.isfinite(sxx) and math.isfinite(sxy) and math.isfinite(syx)
+                and math.isfinite(syy)):
+            return 1, i
+        if abs(sxy - syx) > SYMMETRY_RTOL * max(abs(sxx), abs(syy)):
+            return 2, i
+        if sxx <= 0.0 or syy <= 0.0 or sxx * syy - sxy * syx <= 0.0:
+            return 3, i
+    return 0, -1
+
+
+def _where(index: int, batch_shape: tuple[int, ...]) -> str:
+    if not batch_shape:
+        return ""
+    position = tuple(int(i) for i in np.unravel_index(index, batch_shape))
+    return f" (first at batch index {position})"
+
+
+def as_float_array(value, name: str) -> np.ndarray:
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be numeric, got {type(value).__name__}") from None
+
+
+def check_finite(array: np.ndarray, name: str) -> None:
+    if not np.isfinite(array).all():
+        bad = np.argwhere(~np.isfinite(array))[0]
+        where = f" (first at index {tuple(int(i) for i in bad)})" if array.ndim else ""
+        raise ValueError(f"{name} holds NaN or infinite values{where}")
+
+
+def check_vectors(value, name: str) -> np.ndarray:
+    """An (..., 2) array of finite floats."""
+    array = as_float_array(value, name)
+    if array.ndim < 1 or array.shape[-1] != 2:
+        raise ValueError(f"{name} must have shape (..., 2), got {array.shape}")
+    check_finite(array, name)
+    return array
+
+
+def check_covariance(value, name: str) -> np.ndarray:
+    """An (..., 2, 2) array of finite, symmetric, positive definite matrices."""
+    array = as_float_array(value, name)
+    if array.ndim < 2 or array.shape[-2:] != (2, 2):
+        raise ValueError(f"{name} must have shape (..., 2, 2), got {array.shape}")
+    code, index = _covariance_defect(np.ascontiguousarray(array).reshape(-1, 2, 2))
+    if code:
+        raise ValueError(f"{name} {_DEFECTS[code]}{_where(index, array.shape[:-2])}")
+    return array
+
+
+def check_radius(value, name: str) -> np.ndarray:
+    """Finite positive radii (a scalar or an array)."""
+    array = as_float_array(value, name)
+    if array.ndim == 0:
+        number = float(array)
+        if not math.isfinite(number):
+            raise ValueError(f"{name} holds NaN or infinite values")
+        if number <= 0:
+            raise ValueError(f"{name} must be positive, got {number:g}")
+        return array
+    check_finite(array, name)
+    bad = array <= 0
+    if bad.any():
+        raise ValueError(f"{name} must be positive, got {array[bad].flat[0]:g}")
+    return array
+
+
+def check_positive(value, name: str) -> float:
+    """A finite positive scalar parameter."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a positive number, got {value!r}") from None
+    if not math.isfinite(number) or number <= 0:
+        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+    return number
