@@ -35,6 +35,11 @@ import numpy as np
 # Largest condition number of Σ for which the ray rules are tried; beyond it the
 # integrand can be a needle in angle that a coarse rule might step over.
 MAX_CONDITION = 50.0
+# Largest R/σ_minor for the ray rules of p, and for the circle rule of ∇p: beyond them the
+# mass sits on an arc or in a cone narrower than the finest node spacing, and a rule that
+# sees nothing at every node would certify a zero.
+MAX_RADIUS_RATIO = 200.0
+MAX_CIRCLE_RATIO = 20.0
 # Accept a trapezoid sum when its extrapolated error is below RTOL (relative) and its
 # difference from the halved rule below SANITY (see ``_converged``).
 RTOL = 1e-11
@@ -195,10 +200,11 @@ def probability(mu, cov, radius, complement, out, certified):
         sxx, sxy, syy = cov[i, 0, 0], cov[i, 0, 1], cov[i, 1, 1]
         det = sxx * syy - sxy * sxy
         lam_max = 0.5 * (sxx + syy) + math.hypot(0.5 * (sxx - syy), sxy)
-        if lam_max * lam_max > MAX_CONDITION * det:
+        R = radius[i]
+        lam_min = det / lam_max
+        if lam_max * lam_max > MAX_CONDITION * det or R * R > MAX_RADIUS_RATIO**2 * lam_min:
             certified[i] = False
             continue
-        R = radius[i]
         mx, my = mu[i, 0], mu[i, 1]
         inside = mx * mx + my * my < R * R
         m, k00, k01, k11 = _frame(mx, my, sxx, sxy, syy, inside)
@@ -248,6 +254,10 @@ def gradient(mu, cov, radius, out, certified):
         det = sxx * syy - sxy * sxy
         a, b, c = 0.5 * syy / det, -sxy / det, 0.5 * sxx / det
         R = radius[i]
+        lam_max = 0.5 * (sxx + syy) + math.hypot(0.5 * (sxx - syy), sxy)
+        if R * R * lam_max > MAX_CIRCLE_RATIO**2 * det:  # R > 20 σ_minor
+            certified[i] = False
+            continue
         mx, my = mu[i, 0], mu[i, 1]
         n = 32
         stride = MAX_NODES // n

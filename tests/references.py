@@ -1,4 +1,4 @@
-"""Independent references for eq. (12): the paper's own polar form, integrated by scipy."""
+"""Independent references for eq. (12), computed without the project's own integrators."""
 
 from __future__ import annotations
 
@@ -14,35 +14,37 @@ def isotropic_probability(offset: float, sigma: float, radius: float, *, complem
     return float(dist.sf(x) if complement else dist.cdf(x))
 
 
-def polar_probability(mu, cov, radius, *, complement=False) -> float:
-    """Eq. (12) as printed, ∫∫ f r dr dθ: the radial integral in closed form along each ray,
-    the angular one by adaptive ``scipy.integrate.quad``."""
+def major_axis_probability(mu, cov, radius, *, complement=False) -> float:
+    """p (or q) by adaptive ``scipy.integrate.quad`` along the *major* axis of Σ, with the
+    probability across each chord (along the minor axis) in closed form.
+
+    The project integrates along the minor axis (or over rays); this reference takes the
+    other axis, so the two share no integrand.
+    """
     mu = np.asarray(mu, float)
-    cov = np.asarray(cov, float)
-    inv = np.linalg.inv(cov)
-    det = np.linalg.det(cov)
-    c = mu @ inv @ mu
+    evals, evecs = np.linalg.eigh(np.asarray(cov, float))
+    sa, sb = np.sqrt(evals)  # minor, major
+    da, db = abs(mu @ evecs[:, 0]), mu @ evecs[:, 1]
 
-    def ray(theta: float) -> float:
-        u = np.array([np.cos(theta), np.sin(theta)])
-        a = u @ inv @ u
-        b = u @ inv @ mu
-        m, s = b / a, 1.0 / np.sqrt(a)
-        base = -0.5 * (c - b * b / a)
-        if complement:  # ∫_R^∞ r exp(-(r-m)²/2s²) dr
-            part = s * s * np.exp(base - 0.5 * ((radius - m) / s) ** 2) + m * s * np.sqrt(
-                2 * np.pi
-            ) * np.exp(base) * ndtr((m - radius) / s)
-        else:
-            part = s * s * (np.exp(base - 0.5 * (m / s) ** 2) - np.exp(base - 0.5 * ((radius - m) / s) ** 2))
-            part += m * s * np.sqrt(2 * np.pi) * np.exp(base) * (ndtr((radius - m) / s) - ndtr(-m / s))
-        return part
+    def integrand(u):
+        h = np.sqrt(max(radius * radius - u * u, 0.0))
+        upper, lower = (h - da) / sa, (-h - da) / sa
+        across = ndtr(-upper) + ndtr(lower) if complement else ndtr(upper) - ndtr(lower)
+        return np.exp(-0.5 * ((u - db) / sb) ** 2) / (sb * np.sqrt(2 * np.pi)) * across
 
-    # the integrand can be a narrow spike around the direction of μ: give quad that point
-    peak = float(np.arctan2(mu[1], mu[0])) % (2 * np.pi)
-    points = sorted({peak, (peak + np.pi) % (2 * np.pi)})
-    total, _ = integrate.quad(ray, 0.0, 2 * np.pi, points=points, epsabs=0.0, epsrel=1e-13, limit=2000)
-    return total / (2 * np.pi * np.sqrt(det))
+    # break points: where the chord half-length equals |d_a| (the sharp step of the
+    # across-chord probability) and the peak of the major-axis density
+    points = [db]
+    if da < radius:
+        edge = np.sqrt(radius * radius - da * da)
+        points += [-edge, edge]
+    points = sorted(p for p in set(points) if -radius < p < radius)
+    value, _ = integrate.quad(
+        integrand, -radius, radius, points=points or None, epsabs=0.0, epsrel=1e-13, limit=1000
+    )
+    if complement:
+        value += ndtr((-radius - db) / sb) + ndtr((db - radius) / sb)
+    return float(value)
 
 
 def monte_carlo_probability(mu, cov, radius, rng: np.random.Generator, n: int) -> tuple[float, float]:
@@ -50,4 +52,24 @@ def monte_carlo_probability(mu, cov, radius, rng: np.random.Generator, n: int) -
     draws = rng.multivariate_normal(mu, cov, size=n)
     inside = np.einsum("ij,ij->i", draws, draws) <= radius * radius
     p = inside.mean()
-    return float(p), float(np.sqrt(max(p * (1 - p), 1e-300) / n))
+    return float(p), float(np.sqrt(p * (1 - p) / n))
+
+
+def random_cases(rng: np.random.Generator, n: int, *, max_condition=1e4, radius_range=(0.01, 100.0)):
+    """Cases spread over the accuracy domain: condition numbers log-uniform up to
+    ``max_condition``, radius log-uniform in ``radius_range`` times σ_minor or σ_major,
+    offsets from zero to several radii."""
+    cond = 10 ** rng.uniform(0, np.log10(max_condition), n)
+    sb = 10 ** rng.uniform(-0.5, 0.5, n)
+    sa = sb / np.sqrt(cond)
+    angle = rng.uniform(0, np.pi, n)
+    c, s = np.cos(angle), np.sin(angle)
+    cov = np.empty((n, 2, 2))
+    cov[:, 0, 0] = c * c * sb**2 + s * s * sa**2
+    cov[:, 1, 1] = s * s * sb**2 + c * c * sa**2
+    cov[:, 0, 1] = cov[:, 1, 0] = c * s * (sb**2 - sa**2)
+    lo, hi = np.log10(radius_range[0]), np.log10(radius_range[1])
+    radius = 10 ** rng.uniform(lo, hi, n) * np.where(rng.random(n) < 0.5, sa, sb)
+    spread = rng.choice([0.0, 0.3, 1.0, 3.0], size=(n, 1))
+    mu = rng.normal(size=(n, 2)) * spread * np.maximum(radius, sb)[:, None]
+    return mu, cov, radius

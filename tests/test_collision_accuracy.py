@@ -1,0 +1,154 @@
+"""Accuracy of eq. (12) against independent references (issue: relative error <= 1e-9 for
+1e-12 <= p <= 1 - 1e-9, condition numbers to 1e4, radius 0.01σ to 100σ, zero offset)."""
+
+from __future__ import annotations
+
+import mpmath
+import numpy as np
+import pytest
+
+from planning import collision_probability
+from planning.chords import chord_probability
+from planning.collision import _prepare
+from references import (
+    isotropic_probability,
+    major_axis_probability,
+    monte_carlo_probability,
+    random_cases,
+)
+
+RTOL = 1e-9
+
+
+def in_domain(p):
+    return (p >= 1e-12) & (p <= 1 - 1e-9)
+
+
+@pytest.mark.parametrize("complement", [False, True])
+def test_isotropic_matches_noncentral_chi_square(complement):
+    # exact reference; radius from 0.01σ to 100σ, offsets from zero to far outside
+    checked = 0
+    for sigma in (0.3, 1.0, 2.5):
+        for ratio in (0.01, 0.1, 0.5, 1.0, 2.0, 5.0, 20.0, 100.0):
+            radius = ratio * sigma
+            for offset in (0.0, 0.3 * radius, 0.99 * radius, radius, 1.5 * radius, radius + 3 * sigma, radius + 6 * sigma):
+                p = isotropic_probability(offset, sigma, radius)
+                if not in_domain(p):
+                    continue
+                want = isotropic_probability(offset, sigma, radius, complement=complement)
+                mu = np.array([offset * 0.6, offset * 0.8])
+                got = collision_probability(mu, sigma**2 * np.eye(2), radius, complement=complement)
+                assert got == pytest.approx(want, rel=RTOL), (sigma, ratio, offset)
+                checked += 1
+    assert checked > 100
+
+
+def test_zero_offset_isotropic_is_closed_form():
+    # hand-computed: P(|δ| <= R) = 1 - exp(-R²/2σ²) when μ_δ = 0
+    for sigma, radius in [(1.0, 1.0), (2.0, 0.02), (0.5, 3.0)]:
+        want = -np.expm1(-(radius**2) / (2 * sigma**2))
+        assert collision_probability([0.0, 0.0], sigma**2 * np.eye(2), radius) == pytest.approx(want, rel=1e-12)
+        q = collision_probability([0.0, 0.0], sigma**2 * np.eye(2), radius, complement=True)
+        assert q == pytest.approx(np.exp(-(radius**2) / (2 * sigma**2)), rel=1e-12)
+
+
+def test_complement_keeps_its_digits_when_p_is_close_to_one():
+    # q = 1e-9 .. 1e-6 would lose most digits as 1 - p in floating point
+    sigma = 1.0
+    for radius in (7.0, 6.5, 6.0, 5.5):
+        want = isotropic_probability(0.0, sigma, radius, complement=True)
+        got = collision_probability([0.0, 0.0], np.eye(2), radius, complement=True)
+        assert got == pytest.approx(want, rel=RTOL)
+        assert 1e-11 < want < 1e-6
+
+
+def test_general_covariances_match_scipy_quad_along_the_other_axis():
+    rng = np.random.default_rng(2026)
+    mu, cov, radius = random_cases(rng, 600)
+    sigma_minor = np.sqrt(np.linalg.eigvalsh(cov)[:, 0])
+    # scipy's quad is itself reliable only up to about R = 50 σ_minor (checked with mpmath
+    # below for the rest of the range)
+    mu, cov, radius = (a[radius <= 50 * sigma_minor] for a in (mu, cov, radius))
+    p = collision_probability(mu, cov, radius)
+    q = collision_probability(mu, cov, radius, complement=True)
+    checked = 0
+    for i in np.flatnonzero(in_domain(p)):
+        assert p[i] == pytest.approx(major_axis_probability(mu[i], cov[i], radius[i]), rel=RTOL)
+        assert q[i] == pytest.approx(major_axis_probability(mu[i], cov[i], radius[i], complement=True), rel=RTOL)
+        checked += 1
+    assert checked > 200
+
+
+def _mp_minor_axis(mu, cov, radius, complement):
+    """30-digit reference: mpmath quadrature of the minor-axis form, split finely."""
+    mpmath.mp.dps = 30
+    evals, evecs = np.linalg.eigh(cov)
+    sa, sb = (mpmath.sqrt(mpmath.mpf(float(v))) for v in evals)
+    da, db = mpmath.mpf(float(mu @ evecs[:, 0])), abs(mpmath.mpf(float(mu @ evecs[:, 1])))
+    R = mpmath.mpf(float(radius))
+
+    def f(t):
+        h = mpmath.sqrt(max(R * R - t * t, 0))
+        hi, lo = mpmath.ncdf((h - db) / sb), mpmath.ncdf((-h - db) / sb)
+        return mpmath.npdf(t, da, sa) * ((1 - hi + lo) if complement else (hi - lo))
+
+    lo_t, hi_t = max(-R, da - 12 * sa), min(R, da + 12 * sa)
+    points = sorted({-R, R, *(lo_t + (hi_t - lo_t) * k / 60 for k in range(61))}) if lo_t < hi_t else [-R, R]
+    value = mpmath.quad(f, points)
+    if complement:
+        value += mpmath.ncdf((-R - da) / sa) + mpmath.ncdf((da - R) / sa)
+    return float(value)
+
+
+@pytest.mark.parametrize(
+    "condition, ratio, offset, complement",
+    [
+        (1e4, 100.0, 0.0, False), (1e4, 100.0, 0.5, True), (1e3, 80.0, 0.9, False),
+        (50.0, 100.0, 0.99, False), (50.0, 100.0, 0.99, True), (1.0, 100.0, 1.01, False),
+        (1e4, 60.0, 1.2, False), (300.0, 90.0, 0.3, True),
+    ],
+)
+def test_hard_cases_match_30_digit_mpmath(condition, ratio, offset, complement):
+    # R up to 100 σ_minor, where fixed rules fail (COLLISION-PROBABILITY.md, point 1)
+    sa = 0.05
+    sb = sa * np.sqrt(condition)
+    angle = 0.7
+    rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    cov = rot @ np.diag([sb**2, sa**2]) @ rot.T
+    cov = 0.5 * (cov + cov.T)
+    radius = ratio * sa
+    mu = offset * radius * np.array([np.cos(1.1), np.sin(1.1)])
+    want = _mp_minor_axis(mu, cov, radius, complement)
+    p = collision_probability(mu, cov, radius)
+    assert in_domain(p)
+    assert collision_probability(mu, cov, radius, complement=complement) == pytest.approx(want, rel=RTOL)
+
+
+@pytest.mark.parametrize(
+    "mu, cov, radius",
+    [
+        ((12 - 6, 9 - 6), [[3.6, 1.2], [1.2, 2.4]], 5.0),  # the paper's O1 seen from (6, 6)
+        ((3.0, -1.0), [[3.6, -1.2], [-1.2, 2.4]], 5.0),
+        ((1.0, 0.5), [[4.0, 1.9], [1.9, 1.0]], 1.5),
+        ((0.0, 0.0), [[0.5, 0.0], [0.0, 5.0]], 1.0),
+    ],
+)
+def test_monte_carlo_within_four_standard_errors(mu, cov, radius):
+    rng = np.random.default_rng(7)
+    estimate, se = monte_carlo_probability(np.array(mu), np.array(cov), radius, rng, 2_000_000)
+    assert abs(collision_probability(mu, cov, radius) - estimate) <= 4 * se
+
+
+@pytest.mark.statistical
+def test_fast_path_and_chord_method_agree_on_a_large_sample():
+    # two independent formulations (rays from the mean; chords along the minor axis) over
+    # 2e5 cases of the whole domain; every case the fast path certifies must agree
+    rng = np.random.default_rng(11)
+    _, mu, cov, radius = _prepare(*random_cases(rng, 200_000))
+    for complement in (False, True):
+        fast = collision_probability(mu, cov, radius, complement=complement)
+        chord = chord_probability(mu, cov, radius, complement)
+        p = chord if not complement else chord_probability(mu, cov, radius, False)
+        keep = in_domain(p)
+        rel = np.abs(fast[keep] / chord[keep] - 1)
+        assert rel.max() <= RTOL, np.sort(rel)[-5:]
