@@ -32,6 +32,15 @@ def _covariance_defect(flat):
     return 0, -1
 
 
+@numba.njit(cache=True)
+def _first_nonfinite(flat):
+    """Index of the first NaN/inf in the 1-D array ``flat``, or −1."""
+    for i in range(flat.shape[0]):
+        if not math.isfinite(flat[i]):
+            return i
+    return -1
+
+
 def _where(index: int, batch_shape: tuple[int, ...]) -> str:
     if not batch_shape:
         return ""
@@ -47,10 +56,10 @@ def as_float_array(value, name: str) -> np.ndarray:
 
 
 def check_finite(array: np.ndarray, name: str) -> None:
-    if not np.isfinite(array).all():
-        bad = np.argwhere(~np.isfinite(array))[0]
-        where = f" (first at index {tuple(int(i) for i in bad)})" if array.ndim else ""
-        raise ValueError(f"{name} holds NaN or infinite values{where}")
+    index = _first_nonfinite(np.ascontiguousarray(array).reshape(-1))
+    if index >= 0:
+        where = _where(index, array.shape) if array.ndim else ""
+        raise ValueError(f"{name} holds NaN or infinite values{where.replace('batch index', 'index')}")
 
 
 def check_vectors(value, name: str) -> np.ndarray:

@@ -1,0 +1,101 @@
+"""Scenarios: start, goal and obstacles with their prior Gaussian beliefs (μ, Σ)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+
+from planning.validation import check_covariance, check_positive, check_vectors
+
+
+@dataclass(frozen=True)
+class ObstaclePrior:
+    """An obstacle's position belief N(mean, cov) [m, m²]."""
+
+    mean: tuple[float, float]
+    cov: tuple[tuple[float, float], tuple[float, float]]
+
+    def __post_init__(self):
+        mean = check_vectors(self.mean, "obstacle mean")
+        cov = check_covariance(self.cov, "obstacle cov")
+        if mean.shape != (2,) or cov.shape != (2, 2):
+            raise ValueError(f"obstacle mean must be (2,) and cov (2, 2), got {mean.shape}, {cov.shape}")
+        object.__setattr__(self, "mean", tuple(float(v) for v in mean))
+        object.__setattr__(self, "cov", tuple(tuple(float(v) for v in row) for row in cov))
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Where the vehicle starts, where it goes, and what is in the way.
+
+    danger_radius : R_s of eq. (6) used for the reported probability of collision [m]
+    goal_tolerance : the goal counts as reached within this distance [m]
+    max_steps : the episode ends with ``timeout`` after this many steps
+    """
+
+    name: str
+    start: tuple[float, float]
+    goal: tuple[float, float]
+    obstacles: tuple[ObstaclePrior, ...]
+    danger_radius: float = 5.0
+    goal_tolerance: float = 0.5
+    max_steps: int = 1500
+    start_heading: float | None = None
+    notes: str = field(default="", compare=False)
+
+    def __post_init__(self):
+        for label in ("start", "goal"):
+            value = check_vectors(getattr(self, label), label)
+            if value.shape != (2,):
+                raise ValueError(f"{label} must be a point (x, y), got shape {value.shape}")
+            object.__setattr__(self, label, (float(value[0]), float(value[1])))
+        check_positive(self.danger_radius, "danger_radius")
+        check_positive(self.goal_tolerance, "goal_tolerance")
+        if int(self.max_steps) != self.max_steps or self.max_steps <= 0:
+            raise ValueError(f"max_steps must be a positive integer, got {self.max_steps!r}")
+        object.__setattr__(self, "obstacles", tuple(self.obstacles))
+
+    @property
+    def means(self) -> np.ndarray:
+        return np.array([o.mean for o in self.obstacles], dtype=float).reshape(-1, 2)
+
+    @property
+    def covs(self) -> np.ndarray:
+        return np.array([o.cov for o in self.obstacles], dtype=float).reshape(-1, 2, 2)
+
+    @property
+    def heading0(self) -> float:
+        """Initial heading: given, or straight at the goal."""
+        if self.start_heading is not None:
+            return float(self.start_heading)
+        return float(np.arctan2(self.goal[1] - self.start[1], self.goal[0] - self.start[0]))
+
+
+# The paper's obstacles (section "Numerical simulation").
+O1 = ObstaclePrior((12.0, 9.0), ((3.6, 1.2), (1.2, 2.4)))
+O2 = ObstaclePrior((12.0, 15.0), ((3.6, -1.2), (-1.2, 2.4)))
+# Printed as [[3.6, -1.2], [-2, 2.4]], which is not symmetric and so not a covariance; we
+# read it as O2's matrix (NOTES.md). ObstaclePrior rejects the printed one.
+PRINTED_O3_COVARIANCE = ((3.6, -1.2), (-2.0, 2.4))
+O3 = ObstaclePrior((20.0, 28.0), ((3.6, -1.2), (-1.2, 2.4)))
+
+# The paper gives no start or goal; (0, 0) → (30, 30) is our assumption (NOTES.md).
+PAPER_START = (0.0, 0.0)
+PAPER_GOAL = (30.0, 30.0)
+
+SCENARIOS = MappingProxyType({
+    "paper-case1": Scenario("paper-case1", PAPER_START, PAPER_GOAL, (O1,),
+                            notes="case 1 of the paper: O1 alone"),
+    "paper-case2": Scenario("paper-case2", PAPER_START, PAPER_GOAL, (O1, O2, O3),
+                            notes="case 2 of the paper: O1, O2, O3 (O3's Σ corrected)"),
+})
+
+
+def get_scenario(name: str) -> Scenario:
+    """The registered scenario of that name."""
+    try:
+        return SCENARIOS[name]
+    except KeyError:
+        raise ValueError(f"unknown scenario {name!r}; known: {', '.join(sorted(SCENARIOS))}") from None

@@ -1,0 +1,119 @@
+"""Planners: obstacle estimates (μ, Σ) and the goal in, a heading command out.
+
+Every planner meets the :class:`Planner` protocol; the step is vectorised over obstacles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from planning import potentials
+from planning.validation import check_positive
+
+
+@dataclass(frozen=True)
+class Command:
+    """A planner's output for one step.
+
+    heading : commanded course χ [rad], eq. (19)
+    force : (2,) total force F_total, eq. (18)
+    probabilities : (n,) p_i the planner computed, or None if it computed none
+    """
+
+    heading: float
+    force: np.ndarray
+    probabilities: np.ndarray | None = None
+
+
+@runtime_checkable
+class Planner(Protocol):
+    """Turns the vehicle's position and heading, the goal and the obstacle estimates into a
+    heading command. ``means`` (n, 2) [m], ``covs`` (n, 2, 2) [m²]; n may be 0."""
+
+    name: str
+
+    def command(self, position: np.ndarray, heading: float, goal: np.ndarray,
+                means: np.ndarray, covs: np.ndarray, rng: np.random.Generator) -> Command: ...
+
+
+@dataclass(frozen=True)
+class ProbabilisticAPF:
+    """The paper's probability-based APF: eq. (13), (16) read at δ = 0, (17)–(19).
+
+    With ``exact=True`` the repulsion is the exact negative gradient of eq. (13),
+    −η_p/(1 − p) ∇p (not in the paper; registered as ``papf-exact``).
+
+    Parameters
+    ----------
+    epsilon : attraction gain ε of eq. (17)
+    eta_p : repulsion gain η_p of eq. (13)
+    safety_radius : R_s of eq. (6) [m]
+    """
+
+    epsilon: float = 0.2
+    eta_p: float = 20.0
+    safety_radius: float = 5.0
+    exact: bool = False
+
+    def __post_init__(self):
+        check_positive(self.epsilon, "epsilon")
+        check_positive(self.eta_p, "eta_p")
+        check_positive(self.safety_radius, "safety_radius")
+
+    @property
+    def name(self) -> str:
+        return "papf-exact" if self.exact else "papf"
+
+    def command(self, position, heading, goal, means, covs, rng):
+        force = potentials.attraction_force(position, goal, self.epsilon)
+        p = np.zeros(0)
+        if len(means):
+            if self.exact:
+                p, q, grad = potentials.risk_gradient(position, means, covs, self.safety_radius)
+                repulsion = potentials.exact_repulsion(grad, q, self.eta_p)
+            else:
+                p, q = potentials.relative_risk(position, means, covs, self.safety_radius)
+                repulsion = potentials.paper_repulsion(position, means, covs, p, q, self.eta_p)
+            force = force + repulsion.sum(axis=0)
+        return Command(potentials.heading_from_force(force, heading), force, p)
+
+
+@dataclass(frozen=True)
+class ClassicAPF:
+    """The paper's baseline: Khatib repulsion, eq. (3), and the attraction of eq. (17).
+
+    It needs a point position per obstacle: each step it draws one fresh sample of each
+    obstacle from N(μ, Σ) with the episode's generator (the paper's "sample-based
+    approach", read as a noisy measurement per step).
+
+    Parameters
+    ----------
+    epsilon : attraction gain ε
+    eta : repulsion gain η of eq. (3)
+    influence_range : ρ0 of eq. (3) [m]
+    """
+
+    epsilon: float = 0.2
+    eta: float = 600.0
+    influence_range: float = 15.0
+    name: str = "apf"
+
+    def __post_init__(self):
+        check_positive(self.epsilon, "epsilon")
+        check_positive(self.eta, "eta")
+        check_positive(self.influence_range, "influence_range")
+
+    def command(self, position, heading, goal, means, covs, rng):
+        force = potentials.attraction_force(position, goal, self.epsilon)
+        if len(means):
+            # one draw per obstacle: μ + L z with Σ = L Lᵀ (vectorised Cholesky of 2×2)
+            z = rng.standard_normal((len(means), 2))
+            l11 = np.sqrt(covs[:, 0, 0])
+            l21 = covs[:, 1, 0] / l11
+            l22 = np.sqrt(covs[:, 1, 1] - l21 * l21)
+            samples = means + np.stack([l11 * z[:, 0], l21 * z[:, 0] + l22 * z[:, 1]], axis=-1)
+            force = force + potentials.khatib_repulsion(position, samples, self.eta, self.influence_range).sum(axis=0)
+        return Command(potentials.heading_from_force(force, heading), force, None)

@@ -1,0 +1,97 @@
+"""The potential-field forces of the paper as pure functions, vectorised over obstacles.
+
+Positions are (2,) [m], obstacle arrays (n, 2) and (n, 2, 2); forces (2,) or (n, 2) in the
+paper's (unitless) force units.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from planning.collision import collision_probability, collision_probability_gradient
+
+# The repulsion of eq. (14)–(16) carries 1/(1 − p). Where the danger zone almost surely
+# holds the obstacle, q = 1 − p is floored here: the force then stops growing (it is
+# already 1e6 times the potential's slope far away) and keeps its direction, which is all
+# that eq. (19) uses; without the floor q underflows to 0 and the force becomes inf/NaN.
+MIN_COMPLEMENT = 1e-6
+# Eq. (3) is singular at ρ = 0: the distance is floored here for the magnitude.
+MIN_DISTANCE = 0.1
+
+
+def attraction_force(position, goal, epsilon):
+    """Eq. (17): F_att = ε ρ_g n_vg = ε (goal − p). (Not −∇ of eq. (4), which is 2ε ρ_g.)"""
+    return epsilon * (np.asarray(goal, float) - np.asarray(position, float))
+
+
+def probability_potential(p, eta_p, *, q=None):
+    """Eq. (13): U_p = −η_p ln(1 − p), from the complement q when given (accurate as p → 1)."""
+    if q is None:
+        return -eta_p * np.log1p(-np.asarray(p, float))
+    return -eta_p * np.log(np.maximum(q, np.finfo(float).tiny))
+
+
+def paper_repulsion(position, means, covs, p, q, eta_p):
+    """Eq. (16) read at δ_i = 0 (NOTES.md): F_rep,i = η_p p_i/(1 − p_i) Σ_i⁻¹ (p − μ_i).
+
+    Returns (n, 2); along the Mahalanobis direction away from each obstacle mean.
+    """
+    away = np.asarray(position, float) - means
+    sxx, sxy, syy = covs[:, 0, 0], covs[:, 0, 1], covs[:, 1, 1]
+    # Σ⁻¹ = adj(Σ)/|Σ|, with the gain folded into 1/|Σ|
+    gain = eta_p * p / (np.maximum(q, MIN_COMPLEMENT) * (sxx * syy - sxy * sxy))
+    force = np.empty_like(away)
+    force[:, 0] = gain * (syy * away[:, 0] - sxy * away[:, 1])
+    force[:, 1] = gain * (sxx * away[:, 1] - sxy * away[:, 0])
+    return force
+
+
+def exact_repulsion(grad_p, q, eta_p):
+    """−∇U_p,i = −η_p/(1 − p_i) ∇_p p_i (eq. 14 with the exact gradient; our variant)."""
+    return -(eta_p / np.maximum(q, MIN_COMPLEMENT))[:, None] * grad_p
+
+
+def khatib_repulsion(position, obstacles, eta, rho0):
+    """Eq. (3)'s force η(1/ρ − 1/ρ0)/ρ² along the unit vector from obstacle to vehicle,
+    for ρ <= ρ0 (0 beyond). ρ is floored at MIN_DISTANCE for the magnitude; an obstacle
+    exactly on the vehicle gives no direction and so no force."""
+    away = np.asarray(position, float) - obstacles
+    rho = np.hypot(away[:, 0], away[:, 1])
+    clamped = np.maximum(rho, MIN_DISTANCE)
+    magnitude = np.where(rho <= rho0, eta * (1.0 / clamped - 1.0 / rho0) / clamped**2, 0.0)
+    unit = away / np.where(rho > 0, rho, 1.0)[:, None]
+    return magnitude[:, None] * unit
+
+
+def heading_from_force(force, fallback):
+    """Eq. (19): χ = atan2(F_y, F_x); ``fallback`` where the forces cancel exactly (a local
+    minimum, or no force at all), so the command is always defined."""
+    fx, fy = float(force[0]), float(force[1])
+    if fx == 0.0 and fy == 0.0 or not math.isfinite(fx + fy):
+        return float(fallback)
+    return math.atan2(fy, fx)
+
+
+def complement(rel, covs, radius, p):
+    """q_i = 1 − p_i, computed directly where p > 1/2 (below that 1 − p loses no digits)."""
+    q = 1.0 - p
+    if p.max(initial=0.0) > 0.5:
+        high = p > 0.5
+        q[high] = collision_probability(rel[high], covs[high], radius, complement=True)
+    return q
+
+
+def relative_risk(position, means, covs, radius):
+    """p_i and q_i = 1 − p_i for every obstacle, eq. (12)."""
+    rel = means - np.asarray(position, float)
+    p = collision_probability(rel, covs, radius)
+    return p, complement(rel, covs, radius, p)
+
+
+def risk_gradient(position, means, covs, radius):
+    """p_i, q_i and ∇_p p_i for every obstacle."""
+    rel = means - np.asarray(position, float)
+    p, grad = collision_probability_gradient(rel, covs, radius, with_probability=True)
+    return p, complement(rel, covs, radius, p), grad

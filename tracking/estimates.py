@@ -1,0 +1,47 @@
+"""What a tracker hands the planner: per-track Gaussian position estimates."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True, eq=False)
+class EstimateSet:
+    """Estimates of all tracks at one time, as arrays (vectorised for the planner).
+
+    track_ids : (n,) int
+    means : (n, 2) position means μ [m]
+    covs : (n, 2, 2) position covariances Σ [m²]
+    confirmed : (n,) bool, only confirmed tracks are handed to the planner
+    last_update : (n,) time of the last measurement update [s]
+    """
+
+    track_ids: np.ndarray
+    means: np.ndarray
+    covs: np.ndarray
+    confirmed: np.ndarray
+    last_update: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.track_ids.shape[0])
+
+    @staticmethod
+    def from_arrays(means, covs, *, track_ids=None, confirmed=None, last_update=None) -> "EstimateSet":
+        means = np.asarray(means, float).reshape(-1, 2)
+        covs = np.asarray(covs, float).reshape(-1, 2, 2)
+        n = means.shape[0]
+        return EstimateSet(
+            np.arange(n) if track_ids is None else np.asarray(track_ids, int),
+            means,
+            covs,
+            np.ones(n, bool) if confirmed is None else np.asarray(confirmed, bool),
+            np.zeros(n) if last_update is None else np.asarray(last_update, float),
+        )
+
+    def for_planner(self) -> tuple[np.ndarray, np.ndarray]:
+        """Means and covariances of the confirmed tracks."""
+        if self.confirmed.all():
+            return self.means, self.covs
+        return self.means[self.confirmed], self.covs[self.confirmed]
