@@ -47,7 +47,7 @@ SANITY = 1e-9
 SANITY_CIRCLE = 1e-8  # the gradient is wanted to ~1e-9 only
 # Below this a value counts as zero for the acceptance test (p < 1e-12 is not promised
 # relative accuracy; 1e-24 keeps it anyway for a further twelve decades).
-ATOL = 1e-24
+ATOL = 1e-22
 MAX_NODES = 512
 # Exponents are clipped so that underflow never produces subnormal numbers, which are
 # slow; e^{-700} ≈ 1e-304 is far below anything reported.

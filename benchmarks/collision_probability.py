@@ -1,0 +1,113 @@
+"""Benchmark of eq. (12): evaluations per second, per-call latency, and one paper episode.
+
+Run: ``make bench`` (or ``.venv/bin/python benchmarks/collision_probability.py``). One core
+(numba kernels run single-threaded). Prints the figures the README quotes.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy import integrate
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+from pipeline import get_scenario, run_episode  # noqa: E402
+from planning import collision_probability  # noqa: E402
+from planning.chords import chord_probability  # noqa: E402
+from planning.planners import ProbabilisticAPF  # noqa: E402
+from references import random_cases  # noqa: E402
+
+N = 100_000
+
+
+def best_of(fn, repeat=5):
+    best = float("inf")
+    for _ in range(repeat):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def planner_cases(rng, n):
+    """What planners ask for: obstacle covariances like the paper's and like a tracker's
+    (σ from 0.3 to 3 m, condition numbers up to 25), danger radii 2–10 m, the vehicle
+    anywhere within 40 m of the obstacle mean."""
+    sa = rng.uniform(0.3, 2.0, n)
+    sb = sa * np.sqrt(rng.uniform(1.0, 25.0, n))
+    sb = np.minimum(sb, 3.0 * np.maximum(sa, 1.0))
+    angle = rng.uniform(0, np.pi, n)
+    c, s = np.cos(angle), np.sin(angle)
+    cov = np.empty((n, 2, 2))
+    cov[:, 0, 0] = c * c * sb**2 + s * s * sa**2
+    cov[:, 1, 1] = s * s * sb**2 + c * c * sa**2
+    cov[:, 0, 1] = cov[:, 1, 0] = c * s * (sb**2 - sa**2)
+    radius = rng.uniform(2.0, 10.0, n)
+    distance = 40.0 * np.sqrt(rng.random(n))
+    bearing = rng.uniform(0, 2 * np.pi, n)
+    mu = np.stack([distance * np.cos(bearing), distance * np.sin(bearing)], axis=-1)
+    return mu, cov, radius
+
+
+def dblquad_probability(mu, cov, radius):
+    """Eq. (12) as printed, by scipy.integrate.dblquad in polar coordinates."""
+    inv = np.linalg.inv(cov)
+    norm = 1.0 / (2 * np.pi * np.sqrt(np.linalg.det(cov)))
+
+    def f(r, theta):
+        d = np.array([r * np.cos(theta), r * np.sin(theta)]) - mu
+        return norm * np.exp(-0.5 * d @ inv @ d) * r
+
+    return integrate.dblquad(f, 0.0, 2 * np.pi, 0.0, radius, epsabs=1e-14, epsrel=1e-10)[0]
+
+
+def throughput(label, mu, cov, radius):
+    collision_probability(mu[:10], cov[:10], radius[:10])  # compile / warm up
+    seconds = best_of(lambda: collision_probability(mu, cov, radius))
+    p = collision_probability(mu, cov, radius)
+    ref = chord_probability(mu, cov, radius, False)
+    keep = (ref >= 1e-12) & (ref <= 1 - 1e-9)
+    err = np.max(np.abs(p[keep] / ref[keep] - 1))
+    print(f"{label:<34s} {len(radius) / seconds:12.3g} evaluations/s   max rel. difference "
+          f"to the chord method {err:.1e} ({keep.sum()} cases with 1e-12 <= p <= 1-1e-9)")
+    return len(radius) / seconds
+
+
+def main():
+    rng = np.random.default_rng(2026)
+    planner = planner_cases(rng, N)
+    domain = random_cases(rng, N)
+    mixed = tuple(np.concatenate([a[: int(0.9 * N)], b[: N - int(0.9 * N)]]) for a, b in zip(planner, domain))
+    print(f"collision_probability on batches of {N:,} cases, one core")
+    rate_planner = throughput("planner cases", *planner)
+    throughput("mixed: 90 % planner, 10 % domain", *mixed)
+    throughput("accuracy domain (hard cases)", *domain)
+
+    sample = 20
+    mu, cov, radius = (a[:sample] for a in planner)
+    seconds = best_of(lambda: [dblquad_probability(mu[i], cov[i], radius[i]) for i in range(sample)], repeat=1)
+    rate_dblquad = sample / seconds
+    print(f"{'scipy dblquad of eq. (12)':<34s} {rate_dblquad:12.3g} evaluations/s   "
+          f"(planner cases, {sample} of them); ratio {rate_planner / rate_dblquad:,.0f}x")
+
+    means = np.array([[12.0, 9.0], [12.0, 15.0], [20.0, 28.0]])
+    covs = np.array([[[3.6, 1.2], [1.2, 2.4]], [[3.6, -1.2], [-1.2, 2.4]], [[3.6, -1.2], [-1.2, 2.4]]])
+    rel = means - np.array([6.0, 7.0])
+    calls = 20_000
+    collision_probability(rel, covs, 5.0)
+    seconds = best_of(lambda: [collision_probability(rel, covs, 5.0) for _ in range(calls)], repeat=3)
+    print(f"{'one call, 3 obstacles':<34s} {seconds / calls * 1e6:12.1f} us per call")
+
+    scenario = get_scenario("paper-case2")
+    run_episode(scenario, ProbabilisticAPF(), seed=0)
+    seconds = best_of(lambda: run_episode(scenario, ProbabilisticAPF(), seed=0))
+    steps = run_episode(scenario, ProbabilisticAPF(), seed=0).summary["steps"]
+    print(f"{'case-2 PAPF episode':<34s} {seconds * 1e3:12.1f} ms wall ({steps} steps)")
+
+
+if __name__ == "__main__":
+    main()

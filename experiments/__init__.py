@@ -1,0 +1,1 @@
+"""Experiments: the paper runs, grids of runs, their tables and figures."""

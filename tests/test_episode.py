@@ -1,0 +1,88 @@
+"""Scenarios and the closed loop, and the paper's two cases end to end."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from experiments.paper import compare, run_paper
+from pipeline import ObstaclePrior, Scenario, get_scenario, run_episode
+from pipeline.scenarios import PAPER_GOAL, PAPER_START, PRINTED_O3_COVARIANCE
+from planning.planners import ClassicAPF, ProbabilisticAPF
+
+SUMMARY_COLUMNS = {"scenario", "planner", "seed", "outcome", "time_to_goal_s", "path_length_m", "max_p_any",
+                   "mean_p_any", "integrated_risk", "heading_variation_rad"}
+
+
+def test_paper_scenarios_are_as_assumed():
+    case1, case2 = get_scenario("paper-case1"), get_scenario("paper-case2")
+    assert case1.start == PAPER_START == (0.0, 0.0) and case1.goal == PAPER_GOAL == (30.0, 30.0)
+    assert len(case1.obstacles) == 1 and len(case2.obstacles) == 3
+    assert case2.obstacles[2].cov == ((3.6, -1.2), (-1.2, 2.4))  # O3 corrected as in NOTES.md
+
+
+def test_printed_o3_covariance_is_rejected():
+    with pytest.raises(ValueError, match="obstacle cov is not symmetric"):
+        ObstaclePrior((20.0, 28.0), PRINTED_O3_COVARIANCE)
+
+
+def test_unknown_scenario_lists_the_known_ones():
+    with pytest.raises(ValueError, match="known: paper-case1, paper-case2"):
+        get_scenario("case3")
+
+
+@pytest.mark.parametrize("field, value, message", [
+    ("start", (0.0, 0.0, 1.0), r"start must have shape"),
+    ("danger_radius", 0.0, "danger_radius"),
+    ("max_steps", 0, "max_steps"),
+])
+def test_scenario_validation(field, value, message):
+    kwargs = dict(name="x", start=(0.0, 0.0), goal=(1.0, 1.0), obstacles=()) | {field: value}
+    with pytest.raises(ValueError, match=message):
+        Scenario(**kwargs)
+
+
+def test_one_call_runs_one_episode_and_returns_both_tables():
+    episode = run_episode(get_scenario("paper-case2"), ProbabilisticAPF(), seed=0)
+    assert isinstance(episode.steps, pd.DataFrame)
+    assert {"t", "x", "y", "heading", "p_1", "p_2", "p_3", "p_any", "force_x", "force_y"} <= set(episode.steps)
+    assert SUMMARY_COLUMNS <= set(episode.summary)
+    assert episode.summary["outcome"] == "reached"
+    last = episode.steps.iloc[-1]
+    assert np.hypot(last.x - 30, last.y - 30) <= 0.5
+    p = episode.steps[["p_1", "p_2", "p_3"]].to_numpy()
+    assert episode.steps["p_any"].to_numpy() == pytest.approx(1 - np.prod(1 - p, axis=1))
+    assert episode.summary["time_to_goal_s"] == pytest.approx(episode.steps["t"].iloc[-1])
+    assert episode.summary["integrated_risk"] == pytest.approx(episode.steps["p_any"].iloc[:-1].sum() * 0.1)
+
+
+def test_timeout_when_the_step_limit_is_reached():
+    episode = run_episode(get_scenario("paper-case1"), ProbabilisticAPF(), seed=0, max_steps=50)
+    assert episode.summary["outcome"] == "timeout" and np.isnan(episode.summary["time_to_goal_s"])
+    assert len(episode.steps) == 51
+
+
+def test_same_seed_same_table_and_seed_must_be_given():
+    a = run_episode(get_scenario("paper-case1"), ClassicAPF(), seed=3).steps
+    b = run_episode(get_scenario("paper-case1"), ClassicAPF(), seed=3).steps
+    c = run_episode(get_scenario("paper-case1"), ClassicAPF(), seed=4).steps
+    pd.testing.assert_frame_equal(a, b)
+    assert not a.equals(c)
+    with pytest.raises(ValueError, match="seed"):
+        run_episode(get_scenario("paper-case1"), ClassicAPF(), seed=None)
+    with pytest.raises(ValueError, match="dt"):
+        run_episode(get_scenario("paper-case1"), ClassicAPF(), seed=1, dt=0.0)
+
+
+def test_paper_claims_reproduced():
+    # PAPF reaches the goal in both cases with a peak p_any well below APF's, and APF's
+    # peak is at least 0.25 (the paper reports about 0.4 and 0.55)
+    table = compare(run_paper(apf_seeds=20).runs).set_index(["scenario", "planner"])
+    for case in ("paper-case1", "paper-case2"):
+        papf, apf = table.loc[(case, "papf")], table.loc[(case, "apf")]
+        assert papf["reached"] == 1.0
+        assert apf["runs"] == 20
+        assert apf["max_p_any_min"] >= 0.25
+        assert papf["max_p_any_max"] < 0.5 * apf["max_p_any_median"]
+        assert papf["heading_variation_rad"] < apf["heading_variation_rad"] / 5  # smooth vs fluctuating

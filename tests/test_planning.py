@@ -1,0 +1,146 @@
+"""Forces, planners and the vehicle: formulas against hand-computed values and edge cases."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pipeline.vehicles import HolonomicVehicle, VehicleState
+from planning import collision_probability
+from planning.planners import ClassicAPF, Command, Planner, ProbabilisticAPF
+from planning.potentials import (
+    MIN_COMPLEMENT,
+    attraction_force,
+    heading_from_force,
+    khatib_repulsion,
+    paper_repulsion,
+    probability_potential,
+)
+from planning.registry import PLANNERS, make_planner
+
+O1_MEAN = np.array([[12.0, 9.0]])
+O1_COV = np.array([[[3.6, 1.2], [1.2, 2.4]]])
+
+
+def test_attraction_is_eq17_not_the_gradient_of_eq4():
+    force = attraction_force([0.0, 0.0], [3.0, 4.0], 0.2)
+    assert force == pytest.approx([0.6, 0.8])  # ε ρ_g n_vg with ρ_g = 5
+
+
+def test_paper_repulsion_hand_computed():
+    # Σ = diag(2, 1), p − μ = (1, 1): Σ⁻¹(p − μ) = (0.5, 1); p = 0.5 → p/(1 − p) = 1
+    force = paper_repulsion(np.array([1.0, 1.0]), np.zeros((1, 2)), np.array([np.diag([2.0, 1.0])]),
+                            np.array([0.5]), np.array([0.5]), 20.0)
+    assert force[0] == pytest.approx([10.0, 20.0])
+
+
+def test_repulsion_saturates_instead_of_diverging():
+    force = paper_repulsion(np.array([0.1, 0.0]), np.zeros((1, 2)), np.array([np.eye(2)]),
+                            np.array([1.0]), np.array([0.0]), 20.0)
+    assert np.all(np.isfinite(force))
+    assert force[0, 0] == pytest.approx(20.0 / MIN_COMPLEMENT * 0.1)
+
+
+def test_khatib_force_hand_computed_and_clamped():
+    # ρ = 5, η = 600, ρ0 = 15: 600 (1/5 − 1/15)/25 = 3.2, pointing away
+    force = khatib_repulsion(np.array([5.0, 0.0]), np.zeros((1, 2)), 600.0, 15.0)
+    assert force[0] == pytest.approx([3.2, 0.0])
+    assert khatib_repulsion(np.array([20.0, 0.0]), np.zeros((1, 2)), 600.0, 15.0)[0] == pytest.approx([0, 0])
+    on_top = khatib_repulsion(np.zeros(2), np.zeros((1, 2)), 600.0, 15.0)
+    assert np.all(np.isfinite(on_top))
+    near = khatib_repulsion(np.array([1e-9, 0.0]), np.zeros((1, 2)), 600.0, 15.0)
+    assert np.isfinite(near).all() and near[0, 0] == pytest.approx(600 * (10 - 1 / 15) / 0.01)
+
+
+def test_potential_from_the_complement():
+    assert probability_potential(0.5, 20.0) == pytest.approx(20 * math.log(2))
+    assert probability_potential(None, 20.0, q=1e-300) == pytest.approx(-20 * math.log(1e-300))
+
+
+def test_heading_is_defined_at_a_local_minimum():
+    assert heading_from_force(np.array([0.0, 0.0]), 1.25) == 1.25
+    assert heading_from_force(np.array([0.0, 2.0]), 0.0) == pytest.approx(math.pi / 2)
+
+
+def test_registry_is_read_only_and_complete():
+    assert set(PLANNERS) == {"papf", "papf-exact", "apf"}
+    with pytest.raises(TypeError):
+        PLANNERS["mine"] = ClassicAPF  # type: ignore[index]
+    with pytest.raises(ValueError, match="unknown planner 'nope'; known: papf, papf-exact, apf"):
+        make_planner("nope")
+    with pytest.raises(ValueError, match="planner 'papf'"):
+        make_planner("papf", gain=3)
+
+
+@pytest.mark.parametrize("name", sorted(PLANNERS))
+class TestPlannerConformance:
+    """Every registered planner meets the protocol and its promises."""
+
+    def test_meets_the_protocol(self, name):
+        assert isinstance(make_planner(name), Planner)
+
+    def test_heads_for_the_goal_without_obstacles(self, name):
+        cmd = make_planner(name).command(np.zeros(2), 0.0, np.array([0.0, 10.0]), np.zeros((0, 2)),
+                                         np.zeros((0, 2, 2)), np.random.default_rng(0))
+        assert isinstance(cmd, Command)
+        assert cmd.heading == pytest.approx(math.pi / 2)
+
+    def test_turns_away_from_an_obstacle_ahead(self, name):
+        # goal straight east, obstacle slightly north of the line: the command turns south
+        cmd = make_planner(name).command(np.zeros(2), 0.0, np.array([30.0, 0.0]), np.array([[5.0, 0.5]]),
+                                         np.array([np.eye(2)]), np.random.default_rng(0))
+        assert cmd.heading < 0
+
+    def test_never_nan_even_on_top_of_a_certain_obstacle(self, name):
+        tight = np.array([[[1e-6, 0.0], [0.0, 1e-6]]])
+        planner = make_planner(name)
+        for offset in ([0.0, 0.0], [1e-4, 0.0], [4.999, 0.0]):
+            cmd = planner.command(np.array(offset), 0.3, np.array([30.0, 30.0]), np.zeros((1, 2)), tight,
+                                  np.random.default_rng(1))
+            assert math.isfinite(cmd.heading) and np.all(np.isfinite(cmd.force))
+
+    def test_vectorised_over_many_obstacles(self, name):
+        rng = np.random.default_rng(2)
+        means = rng.uniform(0, 30, (40, 2))
+        covs = np.tile(np.eye(2), (40, 1, 1))
+        cmd = make_planner(name).command(np.array([15.0, 15.0]), 0.0, np.array([30.0, 30.0]), means, covs, rng)
+        assert math.isfinite(cmd.heading)
+
+    def test_rejects_bad_parameters(self, name):
+        with pytest.raises(ValueError, match="epsilon"):
+            make_planner(name, epsilon=-1.0)
+
+
+def test_papf_reports_the_probabilities_it_used():
+    cmd = ProbabilisticAPF().command(np.array([6.0, 6.0]), 0.0, np.array([30.0, 30.0]), O1_MEAN, O1_COV,
+                                     np.random.default_rng(0))
+    assert cmd.probabilities == pytest.approx(collision_probability(O1_MEAN - [6.0, 6.0], O1_COV, 5.0))
+
+
+def test_exact_variant_follows_the_negative_gradient_of_eq13():
+    planner = ProbabilisticAPF(exact=True)
+    position, h = np.array([7.0, 5.0]), 1e-6
+    u = lambda pos: -20 * np.log1p(-collision_probability(O1_MEAN - pos, O1_COV, 5.0)[0])  # noqa: E731
+    grad_u = np.array([(u(position + [h, 0]) - u(position - [h, 0])) / (2 * h),
+                       (u(position + [0, h]) - u(position - [0, h])) / (2 * h)])
+    cmd = planner.command(position, 0.0, position, O1_MEAN, O1_COV, np.random.default_rng(0))  # no attraction
+    assert cmd.force == pytest.approx(-grad_u, rel=1e-6)
+
+
+def test_apf_samples_come_from_the_generator():
+    planner = ClassicAPF()
+    args = (np.array([6.0, 6.0]), 0.0, np.array([30.0, 30.0]), O1_MEAN, O1_COV)
+    a = planner.command(*args, np.random.default_rng(5)).heading
+    b = planner.command(*args, np.random.default_rng(5)).heading
+    c = planner.command(*args, np.random.default_rng(6)).heading
+    assert a == b and a != c
+
+
+def test_holonomic_vehicle_is_eq5():
+    state = HolonomicVehicle(speed=1.0).step(VehicleState(0.0, 0.0, 0.0, 1.0), math.pi / 3, 0.1)
+    assert (state.x, state.y) == pytest.approx((0.1 * math.cos(math.pi / 3), 0.1 * math.sin(math.pi / 3)))
+    assert state.heading == pytest.approx(math.pi / 3)
+    with pytest.raises(ValueError, match="speed"):
+        HolonomicVehicle(speed=0.0)
