@@ -1,4 +1,4 @@
-"""The closed loop: estimate stage → planner → vehicle, one step per sampling period."""
+"""The closed loop: sensor → tracker → planner → vehicle, one step per sampling period."""
 
 from __future__ import annotations
 
@@ -7,24 +7,27 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
+from scipy.optimize import linear_sum_assignment
 
 from pipeline import metrics
 from pipeline.scenarios import Scenario
 from pipeline.vehicles import HolonomicVehicle, VehicleState
 from planning.collision import collision_probability
 from tracking.oracle import OracleTracker
+from tracking.sensors import RangeBearingSensor
 
 
 @dataclass(frozen=True, eq=False)
 class Episode:
-    """The two tables of one episode: ``steps`` (one row per step) and ``summary`` (one
-    row, as a dict of plain values; ``pandas.DataFrame([summary])`` makes it a table)."""
+    """The tables of one episode: ``steps`` (one row per step) and ``summary`` (one row,
+    as a dict of plain values; ``pandas.DataFrame([summary])`` makes it a table)."""
 
     steps: pd.DataFrame
     summary: dict
 
 
-def _generator(seed) -> np.random.Generator:
+def episode_generator(seed) -> np.random.Generator:
+    """The episode's generator from an int, a SeedSequence or a Generator (never None)."""
     if isinstance(seed, np.random.Generator):
         return seed
     if isinstance(seed, (int, np.integer, np.random.SeedSequence)) and not isinstance(seed, bool):
@@ -32,77 +35,76 @@ def _generator(seed) -> np.random.Generator:
     raise ValueError(f"seed must be an int, a numpy SeedSequence or a Generator, got {seed!r}")
 
 
-def run_episode(scenario: Scenario, planner, *, seed, tracker=None, vehicle=None,
+def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None, vehicle=None,
                 dt: float = 0.1, max_steps: int | None = None) -> Episode:
     """Run one episode until the goal is reached (within the scenario's tolerance) or the
     step limit; return its per-step table and summary row.
 
     Parameters
     ----------
-    scenario : the start, goal and obstacles
+    scenario : start, goal and obstacle beliefs; the true positions are drawn from the
+        beliefs (or taken as given) at the start of the episode
     planner : any :class:`planning.planners.Planner`
-    seed : int, SeedSequence or Generator; the episode's only source of randomness
+    seed : int, SeedSequence or Generator: the episode's only source of randomness. It is
+        split into independent streams for the world, the sensor, the tracker and the
+        planner, so that swapping the planner leaves the world and the noise alone.
     tracker : the estimate stage; default :class:`tracking.OracleTracker` (the paper's
         assumption: the planner is handed the given μ/Σ)
+    sensor : default :class:`tracking.RangeBearingSensor` with its defaults, used only when
+        the tracker takes measurements
     vehicle : default :class:`pipeline.vehicles.HolonomicVehicle` (eq. 5, u = 1 m/s)
     dt : sampling period T [s]
     """
-    rng = _generator(seed)
+    rng = episode_generator(seed)
     if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+    world_rng, sensor_rng, tracker_rng, planner_rng = rng.spawn(4)
     tracker = OracleTracker() if tracker is None else tracker
+    if getattr(tracker, "needs_measurements", True):
+        sensor = RangeBearingSensor() if sensor is None else sensor
+    else:
+        sensor = None
     vehicle = HolonomicVehicle() if vehicle is None else vehicle
     limit = scenario.max_steps if max_steps is None else int(max_steps)
-    tracker.reset(scenario, rng)
 
+    truth = scenario.draw_truth(world_rng)
+    tracker.reset(scenario, tracker_rng)
     goal = np.asarray(scenario.goal, float)
     n = len(scenario.obstacles)
     size = limit + 1
-    t = np.full(size, np.nan)
-    xy = np.full((size, 2), np.nan)
-    heading = np.full(size, np.nan)
-    command = np.full(size, np.nan)
-    force = np.full((size, 2), np.nan)
-    p = np.full((size, n), np.nan)
+    log = _Log(size, n)
     state = VehicleState(*scenario.start, scenario.heading0, getattr(vehicle, "speed", 1.0))
     reuse = getattr(planner, "safety_radius", None) == scenario.danger_radius
+    first_scan = None
 
     reached = False
     k = 0
     while True:
         position = np.array([state.x, state.y])
-        t[k], xy[k], heading[k] = k * dt, position, state.heading
-        estimates = tracker.update(k * dt, state, ())
+        pose = np.array([state.x, state.y, state.heading])
+        scan = None
+        if sensor is not None and sensor.scans_at(k):
+            scan = sensor.measure(k * dt, pose, truth, sensor_rng)
+            first_scan = k if first_scan is None else first_scan
+        estimates = tracker.update(k * dt, pose, scan)
         means, covs = estimates.for_planner()
         done = reached or k == limit
-        if done:
-            step_p = collision_probability(means - position, covs, scenario.danger_radius)
+        cmd = None
+        if not done:
+            cmd = planner.command(position, state.heading, goal, means, covs, planner_rng)
+        if (cmd is not None and reuse and cmd.probabilities is not None
+                and len(cmd.probabilities) == len(means)):
+            p = cmd.probabilities
         else:
-            cmd = planner.command(position, state.heading, goal, means, covs, rng)
-            command[k], force[k] = cmd.heading, cmd.force
-            if reuse and cmd.probabilities is not None and len(cmd.probabilities) == len(means):
-                step_p = cmd.probabilities
-            else:
-                step_p = collision_probability(means - position, covs, scenario.danger_radius)
-        if len(step_p) == n:
-            p[k] = step_p
+            p = collision_probability(means - position, covs, scenario.danger_radius)
+        log.record(k, k * dt, state, cmd, p, estimates, truth, scan)
         if done:
             break
         state = vehicle.step(state, cmd.heading, dt)
         k += 1
         reached = math.hypot(state.x - goal[0], state.y - goal[1]) <= scenario.goal_tolerance
 
-    rows = k + 1
-    p_any = metrics.union_probability(p[:rows])
-    columns = {"step": np.arange(rows), "t": t[:rows], "x": xy[:rows, 0], "y": xy[:rows, 1],
-               "heading": heading[:rows], "heading_command": command[:rows]}
-    for i in range(n):
-        columns[f"p_{i + 1}"] = p[:rows, i]
-    columns["p_any"] = p_any
-    columns["force_x"], columns["force_y"] = force[:rows, 0], force[:rows, 1]
-    steps = pd.DataFrame(columns)
-
-    moving = p_any[:-1]  # the risk over the steps the vehicle moved through
+    steps = log.table(k + 1)
     summary = {
         "scenario": scenario.name,
         "planner": getattr(planner, "name", type(planner).__name__),
@@ -112,14 +114,74 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, vehicle=None
         "outcome": "reached" if reached else "timeout",
         "steps": int(k),
         "time_to_goal_s": float(k * dt) if reached else float("nan"),
-        "path_length_m": metrics.path_length(xy[:rows, 0], xy[:rows, 1]),
-        "max_p_any": float(np.max(p_any)),
-        "mean_p_any": float(np.mean(moving)) if len(moving) else float(p_any[0]),
-        "integrated_risk": float(np.sum(moving) * dt),
-        "heading_variation_rad": metrics.heading_variation(command[:k]) if k > 1 else 0.0,
         "final_distance_m": float(math.hypot(state.x - goal[0], state.y - goal[1])),
     }
+    summary.update(metrics.episode_metrics(steps, n, dt, scenario.danger_radius, first_scan))
+    diagnostics = getattr(tracker, "diagnostics", None)
+    summary.update(diagnostics() if diagnostics else {})
     return Episode(steps, summary)
+
+
+class _Log:
+    """Preallocated per-step arrays of one episode; a DataFrame at the end."""
+
+    def __init__(self, size, n):
+        self.n = n
+        self.t = np.full(size, np.nan)
+        self.xy = np.full((size, 2), np.nan)
+        self.heading = np.full(size, np.nan)
+        self.command = np.full(size, np.nan)
+        self.force = np.full((size, 2), np.nan)
+        self.p = np.full((size, n), np.nan)
+        self.p_any = np.full(size, np.nan)
+        self.truth = np.full((size, n, 2), np.nan)
+        self.est = np.full((size, n, 2), np.nan)
+        self.est_cov = np.full((size, n, 2, 2), np.nan)
+        self.tracks = np.zeros(size, int)
+        self.detections = np.full(size, np.nan)
+
+    def record(self, k, t, state, cmd, p, estimates, truth, scan):
+        self.t[k] = t
+        self.xy[k] = state.x, state.y
+        self.heading[k] = state.heading
+        if cmd is not None:
+            self.command[k] = cmd.heading
+            self.force[k] = cmd.force
+        self.p_any[k] = metrics.union_probability(np.asarray(p)[None, :])[0]
+        self.truth[k] = truth
+        self.tracks[k] = int(np.count_nonzero(estimates.confirmed))
+        if scan is not None:
+            self.detections[k] = len(scan.z)
+        # per obstacle: the confirmed track assigned to it by least total distance (as
+        # tracking metrics such as OSPA pair estimates with truths), so that two tracks that
+        # swap obstacles are each scored against the obstacle they are at
+        confirmed = np.flatnonzero(estimates.confirmed)
+        if confirmed.size and self.n:
+            gap = np.hypot(*(truth[:, None, :] - estimates.means[confirmed][None, :, :]).transpose(2, 0, 1))
+            rows, cols = linear_sum_assignment(gap)
+            for i, c in zip(rows, cols):
+                j = confirmed[c]
+                self.est[k, i] = estimates.means[j]
+                self.est_cov[k, i] = estimates.covs[j]
+                self.p[k, i] = p[c]
+
+    def table(self, rows) -> pd.DataFrame:
+        columns = {"step": np.arange(rows), "t": self.t[:rows], "x": self.xy[:rows, 0], "y": self.xy[:rows, 1],
+                   "heading": self.heading[:rows], "heading_command": self.command[:rows]}
+        for i in range(self.n):
+            columns[f"p_{i + 1}"] = self.p[:rows, i]
+        columns["p_any"] = self.p_any[:rows]
+        columns["force_x"], columns["force_y"] = self.force[:rows, 0], self.force[:rows, 1]
+        columns["tracks"] = self.tracks[:rows]
+        columns["detections"] = self.detections[:rows]
+        for i in range(self.n):
+            s = i + 1
+            columns[f"truth_x_{s}"], columns[f"truth_y_{s}"] = self.truth[:rows, i, 0], self.truth[:rows, i, 1]
+            columns[f"est_x_{s}"], columns[f"est_y_{s}"] = self.est[:rows, i, 0], self.est[:rows, i, 1]
+            columns[f"est_sxx_{s}"] = self.est_cov[:rows, i, 0, 0]
+            columns[f"est_sxy_{s}"] = self.est_cov[:rows, i, 0, 1]
+            columns[f"est_syy_{s}"] = self.est_cov[:rows, i, 1, 1]
+        return pd.DataFrame(columns)
 
 
 def _seed_label(seed):

@@ -12,10 +12,15 @@ from planning.validation import check_covariance, check_positive, check_vectors
 
 @dataclass(frozen=True)
 class ObstaclePrior:
-    """An obstacle's position belief N(mean, cov) [m, m²]."""
+    """An obstacle's position belief N(mean, cov) [m, m²].
+
+    truth : its true position, if fixed; otherwise each episode draws it from the belief
+        (so the belief is the prior and the world one draw from it)
+    """
 
     mean: tuple[float, float]
     cov: tuple[tuple[float, float], tuple[float, float]]
+    truth: tuple[float, float] | None = None
 
     def __post_init__(self):
         mean = check_vectors(self.mean, "obstacle mean")
@@ -24,6 +29,11 @@ class ObstaclePrior:
             raise ValueError(f"obstacle mean must be (2,) and cov (2, 2), got {mean.shape}, {cov.shape}")
         object.__setattr__(self, "mean", tuple(float(v) for v in mean))
         object.__setattr__(self, "cov", tuple(tuple(float(v) for v in row) for row in cov))
+        if self.truth is not None:
+            truth = check_vectors(self.truth, "obstacle truth")
+            if truth.shape != (2,):
+                raise ValueError(f"obstacle truth must be a point (x, y), got shape {truth.shape}")
+            object.__setattr__(self, "truth", (float(truth[0]), float(truth[1])))
 
 
 @dataclass(frozen=True)
@@ -64,6 +74,16 @@ class Scenario:
     @property
     def covs(self) -> np.ndarray:
         return np.array([o.cov for o in self.obstacles], dtype=float).reshape(-1, 2, 2)
+
+    def draw_truth(self, rng: np.random.Generator) -> np.ndarray:
+        """True obstacle positions (n, 2): the fixed ones, and one draw from N(μ, Σ) for the rest."""
+        truth = np.empty((len(self.obstacles), 2))
+        for i, obstacle in enumerate(self.obstacles):
+            if obstacle.truth is not None:
+                truth[i] = obstacle.truth
+            else:
+                truth[i] = np.asarray(obstacle.mean) + np.linalg.cholesky(np.asarray(obstacle.cov)) @ rng.standard_normal(2)
+        return truth
 
     @property
     def heading0(self) -> float:

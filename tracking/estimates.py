@@ -16,6 +16,9 @@ class EstimateSet:
     covs : (n, 2, 2) position covariances Σ [m²]
     confirmed : (n,) bool, only confirmed tracks are handed to the planner
     last_update : (n,) time of the last measurement update [s]
+    labels : (n,) index of the true obstacle a track follows (the origin of the last
+        detection it took), −1 for clutter or unknown; from the simulation's ground truth,
+        for evaluation only
     """
 
     track_ids: np.ndarray
@@ -23,12 +26,17 @@ class EstimateSet:
     covs: np.ndarray
     confirmed: np.ndarray
     last_update: np.ndarray
+    labels: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.labels is None:
+            object.__setattr__(self, "labels", np.full(len(self.track_ids), -1, int))
 
     def __len__(self) -> int:
         return int(self.track_ids.shape[0])
 
     @staticmethod
-    def from_arrays(means, covs, *, track_ids=None, confirmed=None, last_update=None) -> "EstimateSet":
+    def from_arrays(means, covs, *, track_ids=None, confirmed=None, last_update=None, labels=None) -> "EstimateSet":
         means = np.asarray(means, float).reshape(-1, 2)
         covs = np.asarray(covs, float).reshape(-1, 2, 2)
         n = means.shape[0]
@@ -38,6 +46,7 @@ class EstimateSet:
             covs,
             np.ones(n, bool) if confirmed is None else np.asarray(confirmed, bool),
             np.zeros(n) if last_update is None else np.asarray(last_update, float),
+            None if labels is None else np.asarray(labels, int),
         )
 
     def for_planner(self) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,187 @@
+"""One obstacle's Kalman filter, wrapping filterpy (never subclassing it).
+
+Each wrapper holds one filterpy filter and offers the same three operations: ``predict``,
+``update`` with a range/bearing detection (returning its NIS), and ``mean``/``cov`` copied
+out. After every update the covariance is checked and, if it lost symmetry or positive
+definiteness, repaired (symmetrised, eigenvalues floored) and counted.
+
+filterpy 2.0 pitfalls avoided here: ``ExtendedKalmanFilter.predict_update`` is never used
+(predict, then update); the EKF's state is kept as a column (dim_x, 1) and every
+measurement passed as one, so no silent broadcasting; the UKF gets a circular mean and a
+wrapped residual for the bearing, and its covariance (no Joseph form) is repaired when
+needed; the cubature filter, which ignores ``z_mean_fn``, is not used.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from filterpy.kalman import ExtendedKalmanFilter, KalmanFilter, MerweScaledSigmaPoints, UnscentedKalmanFilter
+
+from tracking.measurements import (
+    MIN_RANGE,
+    circular_mean,
+    converted_covariance,
+    measurement_residual,
+    polar_to_cartesian,
+)
+
+# Smallest eigenvalue a repaired covariance keeps, relative to its largest (and absolute).
+EIGENVALUE_FLOOR = 1e-9
+
+
+def repair_covariance(P: np.ndarray) -> tuple[np.ndarray, bool]:
+    """(P', repaired): P symmetrised; if it was not symmetric (beyond round-off) or is not
+    positive definite, repaired (eigenvalues floored) and reported."""
+    sym = 0.5 * (P + P.T)
+    scale = float(np.abs(sym).max())
+    asym = float(np.abs(P - P.T).max()) > 1e-9 * scale + 1e-15
+    if P.shape == (2, 2):
+        pd = sym[0, 0] > 0 and sym[0, 0] * sym[1, 1] - sym[0, 1] ** 2 > EIGENVALUE_FLOOR * scale * scale
+    else:
+        try:
+            np.linalg.cholesky(sym)
+            pd = True
+        except np.linalg.LinAlgError:
+            pd = False
+    if pd:
+        return sym, asym
+    w, v = np.linalg.eigh(sym)
+    floor = max(EIGENVALUE_FLOOR * max(w.max(), 0.0), EIGENVALUE_FLOOR)
+    return (v * np.maximum(w, floor)) @ v.T, True
+
+
+def _point_range_bearing(px, py, pose):
+    dx, dy = px - pose[0], py - pose[1]
+    return math.hypot(dx, dy), math.atan2(dy, dx) - pose[2], dx, dy
+
+
+def _position_jacobian(x, pose, dim):
+    """H = ∂h/∂x for one state column: the range/bearing Jacobian in the position block."""
+    _, _, dx, dy = _point_range_bearing(x[0, 0], x[1, 0], pose)
+    r2 = max(dx * dx + dy * dy, MIN_RANGE**2)
+    r = math.sqrt(r2)
+    H = np.zeros((2, dim))
+    H[0, 0], H[0, 1] = dx / r, dy / r
+    H[1, 0], H[1, 1] = -dy / r2, dx / r2
+    return H
+
+
+def _position_measurement(x, pose):
+    r, b, _, _ = _point_range_bearing(x[0, 0], x[1, 0], pose)
+    return np.array([[r], [math.remainder(b, 2 * math.pi)]])
+
+
+def _wrapped_residual(a, b):
+    """z − ẑ for (2, 1) columns with the bearing wrapped (the EKF's ``residual``)."""
+    return np.array([[a[0, 0] - b[0, 0]], [math.remainder(a[1, 0] - b[1, 0], 2 * math.pi)]])
+
+
+class EKFFilter:
+    """filterpy ExtendedKalmanFilter with the range/bearing Jacobian and a wrapped bearing
+    residual."""
+
+    def __init__(self, model, x0, P0):
+        self.model = model
+        self.kf = ExtendedKalmanFilter(dim_x=model.dim, dim_z=2)
+        self.kf.x = np.asarray(x0, float).reshape(model.dim, 1)
+        self.kf.P = np.array(P0, float)
+
+    def predict(self, dt):
+        self.kf.F = self.model.F(dt)
+        self.kf.Q = self.model.Q(dt)
+        self.kf.predict()
+
+    def update(self, z, pose, R):
+        dim = self.model.dim
+        self.kf.update(np.asarray(z, float).reshape(2, 1), _position_jacobian, _position_measurement, R=R,
+                       args=(pose, dim), hx_args=(pose,), residual=_wrapped_residual)
+        self.kf.P, repaired = repair_covariance(self.kf.P)
+        y = self.kf.y.reshape(2)
+        return float(y @ self.kf.SI @ y), repaired
+
+    @property
+    def mean(self):
+        return self.kf.x.reshape(-1).copy()
+
+    @property
+    def cov(self):
+        return self.kf.P.copy()
+
+
+class UKFFilter:
+    """filterpy UnscentedKalmanFilter (Merwe sigma points) with a circular mean for the
+    bearing and a wrapped residual."""
+
+    def __init__(self, model, x0, P0, *, alpha=1.0, beta=2.0):
+        self.model = model
+        n = model.dim
+        points = MerweScaledSigmaPoints(n, alpha=alpha, beta=beta, kappa=max(3.0 - n, 0.0))
+        self.kf = UnscentedKalmanFilter(dim_x=n, dim_z=2, dt=1.0, hx=self._hx, fx=self._fx, points=points,
+                                        z_mean_fn=circular_mean, residual_z=measurement_residual)
+        self.kf.x = np.asarray(x0, float).reshape(n).copy()
+        self.kf.P = np.array(P0, float)
+
+    def _fx(self, x, dt):
+        return self.model.F(dt) @ x
+
+    @staticmethod
+    def _hx(x, pose):
+        r, b, _, _ = _point_range_bearing(x[0], x[1], pose)
+        return np.array([r, math.remainder(b, 2 * math.pi)])
+
+    def predict(self, dt):
+        self.kf.Q = self.model.Q(dt)
+        self.kf.predict(dt=dt)
+        self.kf.P, _ = repair_covariance(self.kf.P)
+
+    def update(self, z, pose, R):
+        self.kf.update(np.asarray(z, float).reshape(2), R=R, pose=pose)
+        self.kf.P, repaired = repair_covariance(self.kf.P)
+        y = np.asarray(self.kf.y).reshape(2)
+        return float(y @ self.kf.SI @ y), repaired
+
+    @property
+    def mean(self):
+        return np.asarray(self.kf.x).reshape(-1).copy()
+
+    @property
+    def cov(self):
+        return self.kf.P.copy()
+
+
+class ConvertedKFFilter:
+    """filterpy KalmanFilter on the detection converted to Cartesian coordinates, with the
+    converted covariance J R Jᵀ (a common baseline; biased at long range and large σ_b)."""
+
+    def __init__(self, model, x0, P0):
+        self.model = model
+        self.kf = KalmanFilter(dim_x=model.dim, dim_z=2)
+        self.kf.x = np.asarray(x0, float).reshape(model.dim, 1)
+        self.kf.P = np.array(P0, float)
+        self.kf.H = np.zeros((2, model.dim))
+        self.kf.H[0, 0] = self.kf.H[1, 1] = 1.0
+
+    def predict(self, dt):
+        self.kf.predict(F=self.model.F(dt), Q=self.model.Q(dt))
+
+    def update(self, z, pose, R):
+        z = np.asarray(z, float).reshape(1, 2)
+        point = polar_to_cartesian(z, pose)[0]
+        self.kf.update(point.reshape(2, 1), R=converted_covariance(z, R, pose)[0])
+        self.kf.P, repaired = repair_covariance(self.kf.P)
+        y = self.kf.y.reshape(2)
+        return float(y @ self.kf.SI @ y), repaired
+
+    @property
+    def mean(self):
+        return self.kf.x.reshape(-1).copy()
+
+    @property
+    def cov(self):
+        return self.kf.P.copy()
+
+
+FILTERS = {"ekf": EKFFilter, "ukf": UKFFilter, "converted-kf": ConvertedKFFilter}
+__all__ = ["EKFFilter", "UKFFilter", "ConvertedKFFilter", "FILTERS", "MIN_RANGE", "repair_covariance"]

@@ -1,0 +1,76 @@
+"""Range/bearing measurement geometry as pure vectorised functions.
+
+A pose is (x, y, heading) [m, m, rad]; a measurement z = (r, b) is the range [m] and the
+bearing relative to the sensor's heading [rad], wrapped to (−π, π].
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# Below this range the bearing of a point is undefined; Jacobians use it as a floor.
+MIN_RANGE = 0.05
+
+
+def wrap_angle(angle):
+    """Angles wrapped to (−π, π]."""
+    return np.pi - np.mod(np.pi - np.asarray(angle, float), 2.0 * np.pi)
+
+
+def range_bearing(positions, pose):
+    """h(x): (n, 2) positions → (n, 2) measurements (r, b) seen from ``pose``."""
+    positions = np.asarray(positions, float).reshape(-1, 2)
+    dx, dy = positions[:, 0] - pose[0], positions[:, 1] - pose[1]
+    return np.stack([np.hypot(dx, dy), wrap_angle(np.arctan2(dy, dx) - pose[2])], axis=-1)
+
+
+def range_bearing_jacobian(positions, pose):
+    """H = ∂h/∂(x, y): (n, 2, 2), with the range floored at MIN_RANGE.
+
+    H = [[dx/r, dy/r], [−dy/r², dx/r²]].
+    """
+    positions = np.asarray(positions, float).reshape(-1, 2)
+    dx, dy = positions[:, 0] - pose[0], positions[:, 1] - pose[1]
+    r = np.maximum(np.hypot(dx, dy), MIN_RANGE)
+    H = np.empty((positions.shape[0], 2, 2))
+    H[:, 0, 0], H[:, 0, 1] = dx / r, dy / r
+    H[:, 1, 0], H[:, 1, 1] = -dy / r**2, dx / r**2
+    return H
+
+
+def polar_to_cartesian(z, pose):
+    """Measured (r, b) → the measured position (m, 2) in the world frame."""
+    z = np.asarray(z, float).reshape(-1, 2)
+    angle = z[:, 1] + pose[2]
+    return np.stack([pose[0] + z[:, 0] * np.cos(angle), pose[1] + z[:, 0] * np.sin(angle)], axis=-1)
+
+
+def converted_covariance(z, R, pose):
+    """J R Jᵀ: the measurement noise R (2, 2) of (r, b) carried to Cartesian coordinates at
+    each measurement, J = ∂(x, y)/∂(r, b) = [[cos θ, −r sin θ], [sin θ, r cos θ]]. (m, 2, 2).
+
+    The range is floored at MIN_RANGE so that the bearing noise never vanishes entirely.
+    """
+    z = np.asarray(z, float).reshape(-1, 2)
+    angle = z[:, 1] + pose[2]
+    r = np.maximum(z[:, 0], MIN_RANGE)
+    J = np.empty((z.shape[0], 2, 2))
+    J[:, 0, 0], J[:, 0, 1] = np.cos(angle), -r * np.sin(angle)
+    J[:, 1, 0], J[:, 1, 1] = np.sin(angle), r * np.cos(angle)
+    return J @ R @ np.swapaxes(J, -1, -2)
+
+
+def measurement_residual(a, b):
+    """a − b for (r, b) rows, the bearing wrapped: shapes (2,) or (k, 2) (the UKF's
+    ``residual_z``, which it also applies to all sigma points at once)."""
+    d = np.array(a, float) - np.asarray(b, float)
+    d[..., 1] = wrap_angle(d[..., 1])
+    return d
+
+
+def circular_mean(sigmas, weights):
+    """Weighted mean of (r, b) sigma points with the bearing averaged on the circle
+    (the UKF's ``z_mean_fn``)."""
+    r = np.dot(weights, sigmas[:, 0])
+    b = np.arctan2(np.dot(weights, np.sin(sigmas[:, 1])), np.dot(weights, np.cos(sigmas[:, 1])))
+    return np.array([r, b])

@@ -1,0 +1,112 @@
+"""Sensors: the true world in, noisy detections out."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from planning.validation import check_positive
+from tracking.measurements import wrap_angle
+
+
+@dataclass(frozen=True, eq=False)
+class Scan:
+    """One scan: detections (r, b) with their noise covariance and the sensor's pose.
+
+    z : (m, 2) range [m] and bearing relative to the heading [rad]
+    R : (2, 2) measurement noise covariance of every detection
+    pose : (3,) sensor pose (x, y, heading) at the scan
+    origin : (m,) index of the true obstacle a detection came from, −1 for clutter
+        (ground truth, for evaluation only: trackers must not use it except to label)
+    max_range, field_of_view : the sensor's coverage, so a tracker can tell whether a
+        track was in view when it was missed
+    """
+
+    time: float
+    z: np.ndarray
+    R: np.ndarray
+    pose: np.ndarray
+    origin: np.ndarray
+    max_range: float
+    field_of_view: float
+
+    def in_view(self, positions, margins=None) -> np.ndarray:
+        """Whether each of the (n, 2) positions is inside the sensor's range and field of
+        view, by at least ``margins`` (n,) [m] (e.g. three standard deviations of a track,
+        so that a track whose obstacle may lie just outside is not counted as missed)."""
+        positions = np.asarray(positions, float).reshape(-1, 2)
+        margins = np.zeros(len(positions)) if margins is None else np.asarray(margins, float)
+        dx, dy = positions[:, 0] - self.pose[0], positions[:, 1] - self.pose[1]
+        r = np.hypot(dx, dy)
+        inside = r + margins <= self.max_range
+        if self.field_of_view < 2 * math.pi:
+            off_axis = np.abs(wrap_angle(np.arctan2(dy, dx) - self.pose[2]))
+            inside &= off_axis + margins / np.maximum(r, 1e-9) <= 0.5 * self.field_of_view
+        return inside
+
+
+@dataclass(frozen=True)
+class RangeBearingSensor:
+    """Range and bearing to each true obstacle, on the vehicle.
+
+    Parameters
+    ----------
+    sigma_range : σ_r [m] of the Gaussian range noise
+    sigma_bearing : σ_b [rad] of the Gaussian bearing noise (default 2°)
+    max_range : [m]
+    field_of_view : total angle [rad] centred on the heading (2π: all round)
+    detection_probability : P_d of detecting an obstacle in view
+    clutter_rate : mean number λ of false detections per scan (Poisson), uniform over
+        the area in view
+    scan_period : a scan every this many steps
+    """
+
+    sigma_range: float = 0.5
+    sigma_bearing: float = math.radians(2.0)
+    max_range: float = 30.0
+    field_of_view: float = 2 * math.pi
+    detection_probability: float = 0.95
+    clutter_rate: float = 0.5
+    scan_period: int = 1
+
+    def __post_init__(self):
+        check_positive(self.sigma_range, "sensor sigma_range")
+        check_positive(self.sigma_bearing, "sensor sigma_bearing")
+        check_positive(self.max_range, "sensor max_range")
+        if not 0 < self.field_of_view <= 2 * math.pi:
+            raise ValueError(f"sensor field_of_view must be in (0, 2π], got {self.field_of_view!r}")
+        if not 0 <= self.detection_probability <= 1:
+            raise ValueError(f"sensor detection_probability must be in [0, 1], got {self.detection_probability!r}")
+        if not (math.isfinite(self.clutter_rate) and self.clutter_rate >= 0):
+            raise ValueError(f"sensor clutter_rate must be >= 0, got {self.clutter_rate!r}")
+        if int(self.scan_period) != self.scan_period or self.scan_period < 1:
+            raise ValueError(f"sensor scan_period must be a positive integer, got {self.scan_period!r}")
+
+    @property
+    def noise(self) -> np.ndarray:
+        return np.diag([self.sigma_range**2, self.sigma_bearing**2])
+
+    def scans_at(self, step: int) -> bool:
+        return step % int(self.scan_period) == 0
+
+    def measure(self, time: float, pose, truth, rng: np.random.Generator) -> Scan:
+        """A scan of the true obstacle positions ``truth`` (n, 2) from ``pose``."""
+        pose = np.asarray(pose, float)
+        truth = np.asarray(truth, float).reshape(-1, 2)
+        dx, dy = truth[:, 0] - pose[0], truth[:, 1] - pose[1]
+        r = np.hypot(dx, dy)
+        b = wrap_angle(np.arctan2(dy, dx) - pose[2])
+        half_fov = 0.5 * self.field_of_view
+        visible = (r <= self.max_range) & (np.abs(b) <= half_fov)
+        detected = visible & (rng.random(truth.shape[0]) < self.detection_probability)
+        idx = np.flatnonzero(detected)
+        noise = rng.standard_normal((idx.size, 2)) * [self.sigma_range, self.sigma_bearing]
+        z = np.stack([np.abs(r[idx] + noise[:, 0]), wrap_angle(b[idx] + noise[:, 1])], axis=-1)
+        n_clutter = rng.poisson(self.clutter_rate)
+        clutter = np.stack([self.max_range * np.sqrt(rng.random(n_clutter)),
+                            rng.uniform(-half_fov, half_fov, n_clutter)], axis=-1)
+        return Scan(time, np.concatenate([z, clutter]).reshape(-1, 2), self.noise, pose,
+                    np.concatenate([idx, np.full(n_clutter, -1)]).astype(int),
+                    self.max_range, self.field_of_view)

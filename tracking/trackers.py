@@ -1,0 +1,220 @@
+"""Multi-obstacle trackers: detections in, per-track Gaussian estimates out.
+
+A :class:`KalmanTracker` is composed of a filter (one filterpy filter per track: EKF, UKF
+or converted-measurement KF), a motion model, an associator and its track-management
+rules; swapping EKF for UKF is swapping the ``filter`` name.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from scipy.stats import chi2
+
+from tracking.association import GNNAssociator
+from tracking.estimates import EstimateSet
+from tracking.filters import FILTERS
+from tracking.measurements import MIN_RANGE, converted_covariance, polar_to_cartesian
+from tracking.models import StaticModel
+
+
+@runtime_checkable
+class Tracker(Protocol):
+    """Turns the detections of each scan into estimates for the planner.
+
+    ``reset`` starts an episode (the scenario gives the prior map, if the tracker uses one);
+    ``update`` is called every step with the sensor pose and the step's scan (``None``
+    between scans) and returns the estimates of all tracks.
+    """
+
+    name: str
+
+    def reset(self, scenario, rng: np.random.Generator) -> None: ...
+
+    def update(self, time: float, sensor_pose, scan) -> EstimateSet: ...
+
+
+@dataclass
+class _Track:
+    track_id: int
+    filter: object
+    confirmed: bool
+    label: int  # the true obstacle whose detection it took last (ground truth, for evaluation), −1 clutter
+    last_update: float
+    history: deque = field(default_factory=deque)  # hits/misses of scans it was in view for
+    misses: int = 0  # consecutive misses counted while in view
+    recent_nis: deque = field(default_factory=deque)
+
+
+@dataclass
+class KalmanTracker:
+    """Kalman-filter tracker with GNN association and M-of-N track management.
+
+    Parameters
+    ----------
+    filter : "ekf", "ukf" or "converted-kf" (filterpy ExtendedKalmanFilter,
+        UnscentedKalmanFilter, KalmanFilter)
+    model : motion model (default :class:`tracking.models.StaticModel`)
+    start : "prior" starts one confirmed track per obstacle of the scenario from its μ/Σ
+        (as from a map or AIS); "measurement" starts tentative tracks from detections only,
+        with P0 = J R Jᵀ. Detections no track takes always start tentative tracks.
+    confirm : (M, N), a tentative track is confirmed after M hits in its first N scans in
+        view, and deleted when it can no longer reach M
+    delete_after : a confirmed track is deleted after this many consecutive misses, counted
+        only while its predicted position was inside the sensor's range and field of view
+        (a static obstacle behind the vehicle is not forgotten)
+    nis_window, nis_reset_probability : divergence monitoring. GNN's hard decisions
+        occasionally update a track with clutter; a static track's covariance is then too
+        small to recover. When the mean NIS of a track's last ``nis_window`` updates
+        exceeds the ``nis_reset_probability`` quantile of χ²(2W)/W, the track is restarted
+        from its latest detection (P0 = J R Jᵀ), keeping its id. Counted in
+        ``reset_tracks``.
+    """
+
+    filter: str = "ekf"
+    model: object = field(default_factory=StaticModel)
+    associator: GNNAssociator = field(default_factory=GNNAssociator)
+    start: str = "prior"
+    confirm: tuple[int, int] = (3, 5)
+    delete_after: int = 6
+    nis_window: int = 5
+    nis_reset_probability: float = 0.999
+
+    def __post_init__(self):
+        if self.filter not in FILTERS:
+            raise ValueError(f"unknown filter {self.filter!r}; known: {', '.join(FILTERS)}")
+        if self.start not in ("prior", "measurement"):
+            raise ValueError(f"start must be 'prior' or 'measurement', got {self.start!r}")
+        m, n = self.confirm
+        if not (1 <= m <= n):
+            raise ValueError(f"confirm must be (M, N) with 1 <= M <= N, got {self.confirm!r}")
+        if int(self.delete_after) != self.delete_after or self.delete_after < 1:
+            raise ValueError(f"delete_after must be a positive integer, got {self.delete_after!r}")
+        if int(self.nis_window) != self.nis_window or self.nis_window < 1:
+            raise ValueError(f"nis_window must be a positive integer, got {self.nis_window!r}")
+        if not 0 < self.nis_reset_probability < 1:
+            raise ValueError(f"nis_reset_probability must be in (0, 1), got {self.nis_reset_probability!r}")
+        w = int(self.nis_window)
+        self._nis_limit = float(chi2.ppf(self.nis_reset_probability, 2 * w) / w)
+        self.name = self.filter
+        self._tracks: list[_Track] = []
+
+    needs_measurements = True
+
+    def reset(self, scenario, rng):
+        self._tracks = []
+        self._next_id = 0
+        self._time = 0.0
+        self.dropped_measurements = 0
+        self.repaired_covariances = 0
+        self.reset_tracks = 0
+        self.nis: list[float] = []
+        if self.start == "prior":
+            for label, obstacle in enumerate(scenario.obstacles):
+                x0, P0 = self.model.initial(obstacle.mean, obstacle.cov)
+                self._spawn(x0, P0, confirmed=True, label=label, time=0.0)
+
+    def _spawn(self, x0, P0, *, confirmed, label, time):
+        track = _Track(self._next_id, FILTERS[self.filter](self.model, x0, P0), confirmed, label, time)
+        self._next_id += 1
+        self._tracks.append(track)
+        return track
+
+    def update(self, time, sensor_pose, scan):
+        dt = time - self._time
+        if dt < 0:
+            raise ValueError(f"tracker time went backwards: {time} after {self._time}")
+        # predict even for dt = 0: the UKF draws its sigma points in predict
+        for track in self._tracks:
+            track.filter.predict(dt)
+        self._time = time
+        if scan is not None:
+            self._scan(time, scan)
+        return self.estimates()
+
+    def _scan(self, time, scan):
+        z = np.asarray(scan.z, float).reshape(-1, 2)
+        valid = np.isfinite(z).all(axis=1) & (z[:, 0] >= MIN_RANGE)
+        self.dropped_measurements += int((~valid).sum())  # NaN/inf, or at zero range (no bearing)
+        z, origin = z[valid], np.asarray(scan.origin)[valid]
+        pose = np.asarray(scan.pose, float)
+        means = np.array([t.filter.mean[:2] for t in self._tracks]).reshape(-1, 2)
+        covs = np.array([t.filter.cov[:2, :2] for t in self._tracks]).reshape(-1, 2, 2)
+        # A track is associated, and its misses counted, only when its obstacle is surely in
+        # view: the predicted mean inside the coverage by three standard deviations of its
+        # major axis. A broad prior waiting at the edge of coverage would otherwise gather
+        # clutter (densest there) while its obstacle is still out of range, and a static
+        # track never recovers from such an update.
+        margins = 3.0 * np.sqrt(np.linalg.eigvalsh(covs)[:, -1]) if len(covs) else np.zeros(0)
+        in_view = scan.in_view(means, margins) if len(means) else np.zeros(0, bool)
+        pairs, missed, unused = self.associator.associate(means, covs, z, scan.R, pose, eligible=in_view)
+        for ti, di in pairs:
+            track = self._tracks[ti]
+            nis, repaired = track.filter.update(z[di], pose, scan.R)
+            self.nis.append(nis)
+            self.repaired_covariances += int(repaired)
+            track.last_update = time
+            if origin[di] >= 0:  # evaluation only: which true obstacle this track now follows
+                track.label = int(origin[di])
+            track.misses = 0
+            track.history.append(True)
+            track.recent_nis.append(nis)
+            if len(track.recent_nis) > self.nis_window:
+                track.recent_nis.popleft()
+            if len(track.recent_nis) == self.nis_window and np.mean(track.recent_nis) > self._nis_limit:
+                self._restart(track, z[di], scan.R, pose)
+        for ti in missed:
+            track = self._tracks[ti]
+            track.misses += 1
+            track.history.append(False)
+        for di in unused:
+            point = polar_to_cartesian(z[di], pose)[0]
+            x0, P0 = self.model.initial(point, converted_covariance(z[di], scan.R, pose)[0])
+            track = self._spawn(x0, P0, confirmed=False, label=int(origin[di]), time=time)
+            track.history.append(True)
+        self._manage()
+
+    def _restart(self, track, z, R, pose):
+        """Start the track again from its latest detection (the divergence monitor fired)."""
+        point = polar_to_cartesian(z, pose)[0]
+        x0, P0 = self.model.initial(point, converted_covariance(z, R, pose)[0])
+        track.filter = FILTERS[self.filter](self.model, x0, P0)
+        track.recent_nis.clear()
+        self.reset_tracks += 1
+
+    def _manage(self):
+        m, n = self.confirm
+        kept = []
+        for track in self._tracks:
+            if track.confirmed:
+                if track.misses >= self.delete_after:
+                    continue
+            else:
+                hits = sum(track.history)
+                if hits >= m:
+                    track.confirmed = True
+                elif hits + (n - len(track.history)) < m:
+                    continue  # can no longer reach M of N
+            kept.append(track)
+        self._tracks = kept
+
+    def estimates(self) -> EstimateSet:
+        tracks = self._tracks
+        return EstimateSet(
+            np.array([t.track_id for t in tracks], int),
+            np.array([t.filter.mean[:2] for t in tracks], float).reshape(-1, 2),
+            np.array([t.filter.cov[:2, :2] for t in tracks], float).reshape(-1, 2, 2),
+            np.array([t.confirmed for t in tracks], bool),
+            np.array([t.last_update for t in tracks], float),
+            labels=np.array([t.label for t in tracks], int),
+        )
+
+    def diagnostics(self) -> dict:
+        """Counts for the episode summary."""
+        return {"dropped_measurements": self.dropped_measurements,
+                "repaired_covariances": self.repaired_covariances,
+                "reset_tracks": self.reset_tracks,
+                "nis_mean": float(np.mean(self.nis)) if self.nis else float("nan")}
