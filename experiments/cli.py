@@ -58,9 +58,11 @@ def _paper(args) -> int:
 def _list(args) -> int:
     from pipeline.scenarios import SCENARIOS
     from planning.registry import PLANNERS
+    from tracking.registry import TRACKERS
 
     print("scenarios: " + ", ".join(SCENARIOS))
     print("planners:  " + ", ".join(PLANNERS))
+    print("trackers:  " + ", ".join(TRACKERS))
     return 0
 
 

@@ -1,0 +1,286 @@
+"""Sensor, measurement geometry, filters, association and track management."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pipeline import ObstaclePrior, Scenario, get_scenario, run_episode
+from planning.planners import ProbabilisticAPF
+from tracking import TRACKERS, EstimateSet, KalmanTracker, RangeBearingSensor, Scan, Tracker, make_tracker
+from tracking.association import GNNAssociator
+from tracking.filters import FILTERS, repair_covariance
+from tracking.measurements import (
+    converted_covariance,
+    polar_to_cartesian,
+    range_bearing,
+    range_bearing_jacobian,
+    wrap_angle,
+)
+from tracking.models import ConstantVelocityModel, StaticModel
+
+POSE = np.array([1.0, 2.0, 0.5])
+R = np.diag([0.25, math.radians(2.0) ** 2])
+
+
+def scan_of(z, pose=POSE, origin=None, max_range=30.0, fov=2 * math.pi):
+    z = np.asarray(z, float).reshape(-1, 2)
+    origin = np.zeros(len(z), int) if origin is None else np.asarray(origin)
+    return Scan(0.0, z, R, np.asarray(pose, float), origin, max_range, fov)
+
+
+# --- geometry -------------------------------------------------------------------------
+
+def test_range_bearing_hand_computed():
+    z = range_bearing([[4.0, 6.0]], POSE)[0]
+    assert z[0] == pytest.approx(5.0)
+    assert z[1] == pytest.approx(math.atan2(4, 3) - 0.5)
+    assert polar_to_cartesian(z, POSE)[0] == pytest.approx([4.0, 6.0])
+
+
+def test_jacobian_matches_finite_differences():
+    x = np.array([7.0, -3.0])
+    H = range_bearing_jacobian(x, POSE)[0]
+    h = 1e-6
+    fd = np.stack([(range_bearing(x + d, POSE)[0] - range_bearing(x - d, POSE)[0]) / (2 * h)
+                   for d in (np.array([h, 0]), np.array([0, h]))], axis=1)
+    assert H == pytest.approx(fd, rel=1e-6)
+
+
+def test_converted_covariance_is_j_r_jt():
+    z = np.array([[10.0, 0.0]])
+    cov = converted_covariance(z, R, np.zeros(3))[0]
+    assert cov == pytest.approx(np.diag([0.25, 100 * R[1, 1]]))
+    assert np.all(np.linalg.eigvalsh(converted_covariance([[0.0, 1.0]], R, POSE)[0]) > 0)  # zero range: still PD
+
+
+def test_wrap_angle():
+    assert wrap_angle(3 * math.pi / 2) == pytest.approx(-math.pi / 2)
+    assert wrap_angle(-math.pi) == pytest.approx(math.pi)
+
+
+# --- sensor ---------------------------------------------------------------------------
+
+def test_sensor_measures_the_truth_within_its_noise():
+    sensor = RangeBearingSensor(sigma_range=1e-9, sigma_bearing=1e-9, detection_probability=1.0, clutter_rate=0.0)
+    truth = np.array([[4.0, 6.0], [40.0, 0.0]])  # the second is out of range
+    scan = sensor.measure(1.5, POSE, truth, np.random.default_rng(0))
+    assert scan.z == pytest.approx(range_bearing(truth[:1], POSE), abs=1e-6)
+    assert list(scan.origin) == [0]
+    assert scan.pose == pytest.approx(POSE) and scan.R == pytest.approx(sensor.noise) and scan.time == 1.5
+
+
+def test_field_of_view_is_relative_to_the_heading():
+    sensor = RangeBearingSensor(field_of_view=math.radians(90), detection_probability=1.0, clutter_rate=0.0)
+    ahead, behind = np.array([[10.0, 0.0]]), np.array([[-10.0, 0.0]])
+    rng = np.random.default_rng(1)
+    assert len(sensor.measure(0, np.zeros(3), ahead, rng).z) == 1
+    assert len(sensor.measure(0, np.zeros(3), behind, rng).z) == 0
+    assert len(sensor.measure(0, np.array([0, 0, math.pi]), behind, rng).z) == 1
+
+
+def test_detection_probability_and_clutter_rate():
+    sensor = RangeBearingSensor(detection_probability=0.7, clutter_rate=2.0)
+    rng = np.random.default_rng(2)
+    scans = [sensor.measure(0, np.zeros(3), [[5.0, 5.0]], rng) for _ in range(4000)]
+    detected = np.mean([np.sum(s.origin == 0) for s in scans])
+    clutter = np.array([np.sum(s.origin < 0) for s in scans])
+    assert abs(detected - 0.7) < 4 * math.sqrt(0.7 * 0.3 / 4000)
+    assert abs(clutter.mean() - 2.0) < 4 * math.sqrt(2.0 / 4000)
+    far = np.concatenate([s.z[s.origin < 0, 0] for s in scans])
+    assert far.max() <= 30.0 and np.mean(far <= 15.0) == pytest.approx(0.25, abs=0.03)  # uniform in area
+
+
+def test_scan_period_and_parameters():
+    sensor = RangeBearingSensor(scan_period=3)
+    assert [sensor.scans_at(k) for k in range(4)] == [True, False, False, True]
+    for kwargs, message in [(dict(sigma_range=0.0), "sigma_range"), (dict(field_of_view=7.0), "field_of_view"),
+                            (dict(detection_probability=1.5), "detection_probability"),
+                            (dict(clutter_rate=-1.0), "clutter_rate"), (dict(scan_period=0), "scan_period")]:
+        with pytest.raises(ValueError, match=message):
+            RangeBearingSensor(**kwargs)
+
+
+# --- filters --------------------------------------------------------------------------
+
+@pytest.mark.parametrize("kind", sorted(FILTERS))
+def test_filters_update_towards_the_measurement_and_stay_positive_definite(kind):
+    x0, P0 = np.array([10.0, 5.0]), np.diag([4.0, 4.0])
+    f = FILTERS[kind](StaticModel(), x0, P0)
+    f.predict(0.1)
+    truth = np.array([11.0, 6.0])
+    nis, repaired = f.update(range_bearing(truth, POSE)[0], POSE, R)
+    assert np.linalg.norm(f.mean - truth) < np.linalg.norm(x0 - truth) / 3
+    assert np.all(np.linalg.eigvalsh(f.cov) > 0) and f.cov == pytest.approx(f.cov.T)
+    assert nis >= 0 and not repaired
+
+
+def test_ekf_matches_the_kalman_equations_by_hand():
+    x0, P0 = np.array([10.0, 5.0]), np.diag([2.0, 1.0])
+    f = FILTERS["ekf"](StaticModel(), x0, P0)
+    z = np.array([11.5, math.atan2(4.0, 9.0) - 0.5 + 0.01])
+    f.update(z, POSE, R)
+    H = range_bearing_jacobian(x0, POSE)[0]
+    S = H @ P0 @ H.T + R
+    K = P0 @ H.T @ np.linalg.inv(S)
+    y = z - range_bearing(x0, POSE)[0]
+    assert f.mean == pytest.approx(x0 + K @ y)
+    assert f.cov == pytest.approx((np.eye(2) - K @ H) @ P0, rel=1e-9)
+
+
+def test_repair_covariance_symmetrises_and_floors():
+    fixed, repaired = repair_covariance(np.array([[1.0, 0.2], [0.1, 1.0]]))
+    assert repaired and fixed == pytest.approx(fixed.T)
+    fixed, repaired = repair_covariance(np.array([[1.0, 2.0], [2.0, 1.0]]))
+    assert repaired and np.all(np.linalg.eigvalsh(fixed) > 0)
+    same, repaired = repair_covariance(np.eye(2))
+    assert not repaired and same == pytest.approx(np.eye(2))
+
+
+def test_constant_velocity_model():
+    model = ConstantVelocityModel(q=0.1)
+    F = model.F(0.5)
+    assert F @ np.array([0, 0, 1.0, 2.0]) == pytest.approx([0.5, 1.0, 1.0, 2.0])
+    Q = model.Q(0.5)
+    assert Q == pytest.approx(Q.T) and np.all(np.linalg.eigvalsh(Q) > 0)
+    x, P = model.initial([1.0, 2.0], np.eye(2))
+    assert x.shape == (4,) and P.shape == (4, 4)
+
+
+# --- association ----------------------------------------------------------------------
+
+def test_gnn_is_global_not_greedy():
+    assoc = GNNAssociator()
+    means = np.array([[10.0, 0.0], [10.0, 1.2]])
+    covs = np.tile(np.eye(2) * 0.5, (2, 1, 1))
+    z = range_bearing(np.array([[10.0, 0.55], [10.0, 1.6]]), np.zeros(3))
+    pairs, missed, free = assoc.associate(means, covs, z, R, np.zeros(3))
+    assert sorted(pairs) == [(0, 0), (1, 1)] and missed == [] and free == []
+
+
+def test_gate_keeps_far_detections_out():
+    assoc = GNNAssociator()
+    pairs, missed, free = assoc.associate(np.array([[10.0, 0.0]]), np.array([np.eye(2) * 0.1]),
+                                          range_bearing(np.array([[10.0, 8.0]]), np.zeros(3)), R, np.zeros(3))
+    assert pairs == [] and missed == [0] and free == [0]
+
+
+# --- track management -----------------------------------------------------------------
+
+def _scenario(*truths, start=(0.0, 0.0)):
+    return Scenario("t", start, (30.0, 0.0), tuple(ObstaclePrior(t, ((1.0, 0.0), (0.0, 1.0)), truth=t) for t in truths))
+
+
+def test_tracks_from_measurements_are_confirmed_m_of_n():
+    tracker = KalmanTracker(start="measurement")
+    tracker.reset(_scenario(), np.random.default_rng(0))
+    truth = np.array([[8.0, 3.0]])
+    z = range_bearing(truth, POSE)
+    statuses = []
+    for k in range(4):
+        est = tracker.update(0.1 * k, POSE, scan_of(z))
+        statuses.append(est.confirmed.tolist())
+    assert statuses[0] == [False] and statuses[2] == [True]  # 3 of 5
+
+
+def test_a_clutter_track_dies_and_an_unseen_static_obstacle_is_kept():
+    tracker = KalmanTracker(start="prior")
+    scenario = _scenario((10.0, 0.0))
+    tracker.reset(scenario, np.random.default_rng(0))
+    behind = np.array([0.0, 0.0, math.pi])  # the obstacle is behind a 90° field of view
+    tracker.update(0.0, behind, scan_of([[5.0, 0.3]], pose=behind, origin=[-1], fov=math.pi / 2))
+    for k in range(1, 20):
+        est = tracker.update(0.1 * k, behind, scan_of(np.zeros((0, 2)), pose=behind, fov=math.pi / 2))
+    assert len(est) == 1 and est.confirmed.all()  # the clutter track is gone, the obstacle kept
+    assert est.means[0] == pytest.approx([10.0, 0.0])
+
+
+def test_a_confirmed_track_missed_in_view_is_deleted():
+    tracker = KalmanTracker(start="prior", delete_after=4)
+    tracker.reset(_scenario((10.0, 0.0)), np.random.default_rng(0))
+    for k in range(5):
+        est = tracker.update(0.1 * k, np.zeros(3), scan_of(np.zeros((0, 2)), pose=np.zeros(3)))
+    assert len(est) == 0
+
+
+def test_bad_measurements_are_dropped_and_counted():
+    tracker = KalmanTracker()
+    tracker.reset(_scenario((10.0, 0.0)), np.random.default_rng(0))
+    z = np.array([[np.nan, 0.1], [np.inf, 0.0], [0.0, 0.0], [10.0, -0.5]])  # last: a valid detection
+    est = tracker.update(0.0, POSE, scan_of(z, origin=[0, 0, 0, 0]))
+    assert tracker.diagnostics()["dropped_measurements"] == 3
+    assert np.all(np.isfinite(est.means)) and np.all(np.isfinite(est.covs))
+
+
+def test_unknown_names_list_the_known_ones():
+    with pytest.raises(ValueError, match="unknown tracker 'kf'; known: oracle, ekf, ukf, converted-kf"):
+        make_tracker("kf")
+    with pytest.raises(ValueError, match="unknown filter 'pf'; known: ekf, ukf, converted-kf"):
+        KalmanTracker(filter="pf")
+    with pytest.raises(ValueError, match="tracker 'ekf'"):
+        make_tracker("ekf", colour="red")
+
+
+# --- conformance suite over every registered tracker -------------------------------------
+
+@pytest.mark.parametrize("name", sorted(TRACKERS))
+class TestTrackerConformance:
+    def test_meets_the_protocol_and_returns_estimates(self, name):
+        tracker = make_tracker(name)
+        assert isinstance(tracker, Tracker)
+        scenario = get_scenario("paper-case2")
+        rng = np.random.default_rng(3)
+        tracker.reset(scenario, rng)
+        sensor = RangeBearingSensor()
+        truth = scenario.draw_truth(rng)
+        for k in range(30):
+            pose = np.array([0.3 * k, 0.3 * k, math.pi / 4])
+            est = tracker.update(0.1 * k, pose, sensor.measure(0.1 * k, pose, truth, rng))
+            assert isinstance(est, EstimateSet)
+            n = len(est)
+            assert est.means.shape == (n, 2) and est.covs.shape == (n, 2, 2)
+            assert est.confirmed.shape == est.labels.shape == est.last_update.shape == (n,)
+            assert len(set(est.track_ids.tolist())) == n
+            assert np.all(np.linalg.eigvalsh(est.covs) > 0)
+        means, covs = est.for_planner()
+        assert len(means) == int(est.confirmed.sum()) >= 3
+
+    def test_reset_starts_afresh(self, name):
+        tracker = make_tracker(name)
+        scenario = get_scenario("paper-case1")
+        tracker.reset(scenario, np.random.default_rng(0))
+        first = tracker.update(0.0, np.zeros(3), scan_of([[5.0, 0.2]], pose=np.zeros(3), origin=[-1]))
+        tracker.reset(scenario, np.random.default_rng(0))
+        again = tracker.update(0.0, np.zeros(3), scan_of([[5.0, 0.2]], pose=np.zeros(3), origin=[-1]))
+        assert np.array_equal(first.track_ids, again.track_ids)
+
+    def test_runs_in_the_closed_loop(self, name):
+        episode = run_episode(get_scenario("paper-case1"), ProbabilisticAPF(), seed=0, tracker=make_tracker(name),
+                              max_steps=60)
+        for column in ("min_clearance_m", "entered_danger_zone", "pos_rmse_m", "nees_mean", "nis_mean",
+                       "dropped_measurements", "repaired_covariances"):
+            assert column in episode.summary
+        assert {"truth_x_1", "est_x_1", "est_sxx_1", "tracks"} <= set(episode.steps)
+
+
+def test_perfect_sensor_converges_to_the_truth():
+    sensor = RangeBearingSensor(sigma_range=1e-4, sigma_bearing=1e-6, clutter_rate=0.0, detection_probability=1.0)
+    for name in ("ekf", "ukf", "converted-kf"):
+        episode = run_episode(get_scenario("paper-case2"), ProbabilisticAPF(), seed=4, tracker=make_tracker(name),
+                              sensor=sensor, max_steps=150)
+        last = episode.steps.iloc[-1]
+        for i in (1, 2):
+            assert math.hypot(last[f"est_x_{i}"] - last[f"truth_x_{i}"], last[f"est_y_{i}"] - last[f"truth_y_{i}"]) < 1e-3
+
+
+def test_truth_is_drawn_from_the_prior_and_shared_across_planners():
+    from planning.planners import ClassicAPF
+    scenario = get_scenario("paper-case2")
+    a = run_episode(scenario, ProbabilisticAPF(), seed=9, tracker=make_tracker("ekf"), max_steps=5).steps
+    b = run_episode(scenario, ClassicAPF(), seed=9, tracker=make_tracker("ekf"), max_steps=5).steps
+    c = run_episode(scenario, ClassicAPF(), seed=10, tracker=make_tracker("ekf"), max_steps=5).steps
+    assert a["truth_x_1"].iloc[0] == b["truth_x_1"].iloc[0] != c["truth_x_1"].iloc[0]
+    fixed = Scenario("f", (0.0, 0.0), (30.0, 30.0), (ObstaclePrior((12.0, 9.0), ((1.0, 0.0), (0.0, 1.0)), truth=(13.0, 9.5)),))
+    assert run_episode(fixed, ProbabilisticAPF(), seed=1, max_steps=3).steps["truth_x_1"].iloc[0] == 13.0
