@@ -27,6 +27,7 @@ test-fast: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/collision_probability.py
+	$(BIN)/python benchmarks/tracker_steps.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache

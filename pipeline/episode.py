@@ -139,6 +139,9 @@ class _Log:
         self.est_cov = np.full((size, n, 2, 2), np.nan)
         self.tracks = np.zeros(size, int)
         self.detections = np.full(size, np.nan)
+        self._estimates = None
+        self._spans = []  # (first step, estimates, pairs) whenever the estimates change
+        self._p = []
 
     def record(self, k, t, state, cmd, p, estimates, truth, scan):
         self.t[k] = t
@@ -147,25 +150,45 @@ class _Log:
         if cmd is not None:
             self.command[k] = cmd.heading
             self.force[k] = cmd.force
-        self.p_any[k] = metrics.union_probability(np.asarray(p)[None, :])[0]
+        self.p_any[k] = 1.0 - math.prod(1.0 - float(v) for v in p)
         self.truth[k] = truth
-        self.tracks[k] = int(np.count_nonzero(estimates.confirmed))
         if scan is not None:
             self.detections[k] = len(scan.z)
-        # per obstacle: the confirmed track assigned to it by least total distance (as
-        # tracking metrics such as OSPA pair estimates with truths), so that two tracks that
-        # swap obstacles are each scored against the obstacle they are at
+        if estimates is not self._estimates:  # the pairing changes only with the estimates
+            self._estimates = estimates
+            self._pair(estimates, truth)
+            self._spans.append((k, estimates, self._pairs))
+        self.tracks[k] = self._confirmed
+        self._p.append(p)
+
+    def _fill_estimates(self, rows):
+        """Per obstacle and step, the paired estimate and its p (filled once, at the end)."""
+        ends = [start for start, _, _ in self._spans[1:]] + [rows]
+        for (start, estimates, pairs), end in zip(self._spans, ends):
+            for i, j, c in pairs:
+                self.est[start:end, i] = estimates.means[j]
+                self.est_cov[start:end, i] = estimates.covs[j]
+                self.p[start:end, i] = [self._p[k][c] for k in range(start, end)]
+
+    def _pair(self, estimates, truth):
+        """(obstacle, estimate index, index among the confirmed) for each paired obstacle:
+        the confirmed track assigned to it by least total distance (as tracking metrics
+        such as OSPA pair estimates with truths), so that two tracks that swap obstacles are
+        each scored against the obstacle they are at. The oracle's one estimate per
+        obstacle, in order, is paired as given."""
         confirmed = np.flatnonzero(estimates.confirmed)
-        if confirmed.size and self.n:
+        self._confirmed = int(confirmed.size)
+        if len(estimates) == self.n == confirmed.size and np.array_equal(estimates.labels, np.arange(self.n)):
+            self._pairs = [(i, i, i) for i in range(self.n)]
+        elif confirmed.size and self.n:
             gap = np.hypot(*(truth[:, None, :] - estimates.means[confirmed][None, :, :]).transpose(2, 0, 1))
             rows, cols = linear_sum_assignment(gap)
-            for i, c in zip(rows, cols):
-                j = confirmed[c]
-                self.est[k, i] = estimates.means[j]
-                self.est_cov[k, i] = estimates.covs[j]
-                self.p[k, i] = p[c]
+            self._pairs = [(int(i), int(confirmed[c]), int(c)) for i, c in zip(rows, cols)]
+        else:
+            self._pairs = []
 
     def table(self, rows) -> pd.DataFrame:
+        self._fill_estimates(rows)
         columns = {"step": np.arange(rows), "t": self.t[:rows], "x": self.xy[:rows, 0], "y": self.xy[:rows, 1],
                    "heading": self.heading[:rows], "heading_command": self.command[:rows]}
         for i in range(self.n):

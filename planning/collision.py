@@ -14,19 +14,23 @@ import numpy as np
 
 from planning import rays
 from planning.chords import chord_gradient, chord_probability
-from planning.validation import check_covariance, check_radius, check_vectors
+from planning.validation import check_batch, check_covariance, check_radius, check_vectors
 
 
 def _prepare(mu_rel, cov, radius):
     """Validate, broadcast and flatten to (n, 2), (n, 2, 2), (n,) contiguous arrays."""
+    if (isinstance(mu_rel, np.ndarray) and isinstance(cov, np.ndarray) and mu_rel.ndim == 2
+            and mu_rel.shape[1] == 2 and cov.shape == (mu_rel.shape[0], 2, 2) and np.isscalar(radius)
+            and mu_rel.dtype == float and cov.dtype == float):
+        # the planner's call: (n, 2), (n, 2, 2), a scalar; checked in one compiled pass
+        n = mu_rel.shape[0]
+        mu, cov = np.ascontiguousarray(mu_rel), np.ascontiguousarray(cov)
+        radii = np.full(n, float(radius))
+        check_batch(mu, cov, radii)
+        return (n,), mu, cov, radii
     mu = check_vectors(mu_rel, "mu_rel")
     cov = check_covariance(cov, "cov")
     radius = check_radius(radius, "radius")
-    if mu.shape[:-1] == cov.shape[:-2] and radius.ndim == 0:  # the planner's call
-        shape = mu.shape[:-1]
-        n = mu.size // 2
-        return (shape, np.ascontiguousarray(mu).reshape(n, 2),
-                np.ascontiguousarray(cov).reshape(n, 2, 2), np.full(n, float(radius)))
     try:
         shape = np.broadcast_shapes(mu.shape[:-1], cov.shape[:-2], radius.shape)
     except ValueError:

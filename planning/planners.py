@@ -39,6 +39,9 @@ class Planner(Protocol):
                 means: np.ndarray, covs: np.ndarray, rng: np.random.Generator) -> Command: ...
 
 
+_NO_OBSTACLES = np.zeros(0)
+
+
 @dataclass(frozen=True)
 class ProbabilisticAPF:
     """The paper's probability-based APF: eq. (13), (16) read at δ = 0, (17)–(19).
@@ -68,8 +71,8 @@ class ProbabilisticAPF:
         return "papf-exact" if self.exact else "papf"
 
     def command(self, position, heading, goal, means, covs, rng):
-        force = potentials.attraction_force(position, goal, self.epsilon)
-        p = np.zeros(0)
+        force = self.epsilon * (goal - position)  # eq. (17)
+        p = _NO_OBSTACLES
         if len(means):
             if self.exact:
                 p, q, grad = potentials.risk_gradient(position, means, covs, self.safety_radius)

@@ -19,6 +19,7 @@ from planning.collision import collision_probability, collision_probability_grad
 MIN_COMPLEMENT = 1e-6
 # Eq. (3) is singular at ρ = 0: the distance is floored here for the magnitude.
 MIN_DISTANCE = 0.1
+_ADJUGATE_SIGNS = np.array([[1.0, -1.0], [-1.0, 1.0]])
 
 
 def attraction_force(position, goal, epsilon):
@@ -39,13 +40,11 @@ def paper_repulsion(position, means, covs, p, q, eta_p):
     Returns (n, 2); along the Mahalanobis direction away from each obstacle mean.
     """
     away = np.asarray(position, float) - means
-    sxx, sxy, syy = covs[:, 0, 0], covs[:, 0, 1], covs[:, 1, 1]
     # Σ⁻¹ = adj(Σ)/|Σ|, with the gain folded into 1/|Σ|
-    gain = eta_p * p / (np.maximum(q, MIN_COMPLEMENT) * (sxx * syy - sxy * sxy))
-    force = np.empty_like(away)
-    force[:, 0] = gain * (syy * away[:, 0] - sxy * away[:, 1])
-    force[:, 1] = gain * (sxx * away[:, 1] - sxy * away[:, 0])
-    return force
+    adjugate = covs[:, ::-1, ::-1] * _ADJUGATE_SIGNS
+    det = covs[:, 0, 0] * covs[:, 1, 1] - covs[:, 0, 1] * covs[:, 1, 0]
+    gain = (eta_p * p) / (np.maximum(q, MIN_COMPLEMENT) * det)
+    return np.einsum("nij,nj,n->ni", adjugate, away, gain)
 
 
 def exact_repulsion(grad_p, q, eta_p):

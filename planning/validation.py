@@ -41,6 +41,37 @@ def _first_nonfinite(flat):
     return -1
 
 
+@numba.njit(cache=True)
+def _batch_defect(mu, cov, radius):
+    """(argument, code, index) of the first defect of a flat batch: argument 0 mu, 1 cov,
+    2 radius; code 1 NaN/inf, 2 asymmetric, 3 not positive definite, 4 radius <= 0."""
+    for i in range(mu.shape[0]):
+        if not (math.isfinite(mu[i, 0]) and math.isfinite(mu[i, 1])):
+            return 0, 1, i
+    code, index = _covariance_defect(cov)
+    if code:
+        return 1, code, index
+    for i in range(radius.shape[0]):
+        if not math.isfinite(radius[i]):
+            return 2, 1, i
+        if radius[i] <= 0.0:
+            return 2, 4, i
+    return -1, 0, -1
+
+
+def check_batch(mu: np.ndarray, cov: np.ndarray, radius: np.ndarray, names=("mu_rel", "cov", "radius")) -> None:
+    """All of check_vectors, check_covariance and check_radius on flat (n, 2), (m, 2, 2),
+    (k,) float arrays in one compiled pass (the planner's per-step call)."""
+    argument, code, index = _batch_defect(mu, cov, radius)
+    if argument < 0:
+        return
+    name = names[argument]
+    if argument == 2 and code == 4:
+        raise ValueError(f"{name} must be positive, got {radius[index]:g}")
+    message = _DEFECTS[code] if argument == 1 else "holds NaN or infinite values"
+    raise ValueError(f"{name} {message}{_where(index, (len(radius) if argument == 2 else len(mu if argument == 0 else cov),))}")
+
+
 def _where(index: int, batch_shape: tuple[int, ...]) -> str:
     if not batch_shape:
         return ""

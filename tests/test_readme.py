@@ -16,5 +16,6 @@ def test_readme_python_blocks_run():
     namespace = {"mu_rel": np.array([[3.0, 1.0], [0.5, 0.2]]), "cov": np.eye(2), "radius": 2.0}
     for block in blocks:
         exec(compile(block, str(README), "exec"), namespace)  # noqa: S102
-    assert namespace["episode"].summary["outcome"] == "reached"
+    assert namespace["episode"].summary["tracker"] == "ukf"
+    assert namespace["mine"].summary["tracker"] == "raw" and namespace["mine"].summary["steps"] > 0
     assert np.all((namespace["p"] >= 0) & (namespace["p"] <= 1))

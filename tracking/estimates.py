@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -49,8 +50,12 @@ class EstimateSet:
             None if labels is None else np.asarray(labels, int),
         )
 
-    def for_planner(self) -> tuple[np.ndarray, np.ndarray]:
-        """Means and covariances of the confirmed tracks."""
+    @cached_property
+    def _confirmed_arrays(self) -> tuple[np.ndarray, np.ndarray]:
         if self.confirmed.all():
             return self.means, self.covs
         return self.means[self.confirmed], self.covs[self.confirmed]
+
+    def for_planner(self) -> tuple[np.ndarray, np.ndarray]:
+        """Means and covariances of the confirmed tracks."""
+        return self._confirmed_arrays

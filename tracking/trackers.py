@@ -61,8 +61,8 @@ class KalmanTracker:
     start : "prior" starts one confirmed track per obstacle of the scenario from its μ/Σ
         (as from a map or AIS); "measurement" starts tentative tracks from detections only,
         with P0 = J R Jᵀ. Detections no track takes always start tentative tracks.
-    confirm : (M, N), a tentative track is confirmed after M hits in its first N scans in
-        view, and deleted when it can no longer reach M
+    confirm : (M, N), a tentative track is confirmed after M hits in its first N scans, and
+        deleted when it can no longer reach M
     delete_after : a confirmed track is deleted after this many consecutive misses, counted
         only while its predicted position was inside the sensor's range and field of view
         (a static obstacle behind the vehicle is not forgotten)
@@ -170,6 +170,11 @@ class KalmanTracker:
             track = self._tracks[ti]
             track.misses += 1
             track.history.append(False)
+        # a tentative track has N scans to be confirmed, whether it was in view or not
+        updated = {ti for ti, _ in pairs} | set(missed)
+        for ti, track in enumerate(self._tracks):
+            if not track.confirmed and ti not in updated:
+                track.history.append(False)
         for di in unused:
             point = polar_to_cartesian(z[di], pose)[0]
             x0, P0 = self.model.initial(point, converted_covariance(z[di], scan.R, pose)[0])

@@ -1,0 +1,59 @@
+"""Benchmark of the trackers: one step (predict, associate, update) for 3 and 30
+obstacles, and one case-2 episode with the EKF in the loop.
+
+Run: ``make bench`` (or ``.venv/bin/python benchmarks/tracker_steps.py``). Prints the figures
+the README quotes.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from pipeline import ObstaclePrior, Scenario, get_scenario, run_episode
+from planning.planners import ProbabilisticAPF
+from tracking import RangeBearingSensor, make_tracker
+
+
+def field(n, rng):
+    """n obstacles scattered within 25 m of the origin, priors like the paper's."""
+    means = rng.uniform(-18, 18, (n, 2))
+    obstacles = tuple(ObstaclePrior(tuple(m), ((1.0, 0.2), (0.2, 0.8))) for m in means)
+    return Scenario(f"field-{n}", (0.0, 0.0), (30.0, 30.0), obstacles)
+
+
+def step_time(name, n, steps=200):
+    rng = np.random.default_rng(n)
+    scenario = field(n, rng)
+    truth = scenario.draw_truth(rng)
+    sensor = RangeBearingSensor()
+    tracker = make_tracker(name)
+    tracker.reset(scenario, rng)
+    poses = [np.array([0.05 * k, 0.05 * k, math.pi / 4]) for k in range(steps)]
+    scans = [sensor.measure(0.1 * k, poses[k], truth, rng) for k in range(steps)]
+    tracker.update(0.0, poses[0], scans[0])
+    start = time.perf_counter()
+    for k in range(1, steps):
+        tracker.update(0.1 * k, poses[k], scans[k])
+    return (time.perf_counter() - start) / (steps - 1)
+
+
+def main():
+    print("tracker step (predict all tracks, GNN association, updates), default sensor")
+    for name in ("ekf", "ukf"):
+        for n in (3, 30):
+            print(f"  {name:<4s} {n:>3d} obstacles  {step_time(name, n) * 1e3:8.2f} ms per step")
+    scenario = get_scenario("paper-case2")
+    best = float("inf")
+    for _ in range(3):
+        start = time.perf_counter()
+        episode = run_episode(scenario, ProbabilisticAPF(), seed=0, tracker=make_tracker("ekf"))
+        best = min(best, time.perf_counter() - start)
+    print(f"case-2 PAPF episode, EKF in the loop: {best:.2f} s wall ({episode.summary['steps']} steps, "
+          f"outcome {episode.summary['outcome']})")
+
+
+if __name__ == "__main__":
+    main()
