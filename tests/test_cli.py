@@ -53,4 +53,4 @@ def test_output_path_that_is_a_file_is_one_line(tmp_path):
 def test_list_names_the_stages(capsys):
     assert main(["list"]) == 0
     out = capsys.readouterr().out
-    assert "paper-case1" in out and "papf-exact" in out
+    assert "paper-case1" in out and "papf-exact" in out and "converted-kf" in out

@@ -284,3 +284,25 @@ def test_truth_is_drawn_from_the_prior_and_shared_across_planners():
     assert a["truth_x_1"].iloc[0] == b["truth_x_1"].iloc[0] != c["truth_x_1"].iloc[0]
     fixed = Scenario("f", (0.0, 0.0), (30.0, 30.0), (ObstaclePrior((12.0, 9.0), ((1.0, 0.0), (0.0, 1.0)), truth=(13.0, 9.5)),))
     assert run_episode(fixed, ProbabilisticAPF(), seed=1, max_steps=3).steps["truth_x_1"].iloc[0] == 13.0
+
+
+def test_constant_velocity_model_runs_in_every_filter():
+    for name in ("ekf", "ukf", "converted-kf"):
+        tracker = make_tracker(name, model=ConstantVelocityModel())
+        episode = run_episode(get_scenario("paper-case1"), ProbabilisticAPF(), seed=1, tracker=tracker, max_steps=80)
+        assert episode.summary["pos_rmse_m"] < 1.0
+
+
+def test_repaired_covariances_are_counted(monkeypatch):
+    import tracking.trackers as trackers_module
+
+    class Repairing(FILTERS["ekf"]):  # noqa: D401 - a stand-in that reports a repair
+        def update(self, z, pose, R):
+            nis, _ = super().update(z, pose, R)
+            return nis, True
+
+    monkeypatch.setitem(trackers_module.FILTERS, "ekf", Repairing)
+    tracker = KalmanTracker()
+    tracker.reset(_scenario((10.0, 0.0)), np.random.default_rng(0))
+    tracker.update(0.0, POSE, scan_of(range_bearing(np.array([[10.0, 0.0]]), POSE)))
+    assert tracker.diagnostics()["repaired_covariances"] == 1
