@@ -66,6 +66,92 @@ def _list(args) -> int:
     return 0
 
 
+def _executor(args):
+    """The executor the options ask for, and a function that shuts it down."""
+    if args.dask is not None:
+        try:
+            from dask.distributed import Client, LocalCluster
+        except ImportError:
+            raise CommandLineError("papf: --dask needs the cluster extra: pip install 'papf[cluster]'") from None
+        try:
+            if args.dask == "local":
+                cluster = LocalCluster(n_workers=os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                                       dashboard_address=None)
+                client = Client(cluster)
+            else:
+                cluster, client = None, Client(args.dask, timeout="5s")
+        except (OSError, TimeoutError, ValueError) as err:
+            raise CommandLineError(f"papf: cannot reach Dask scheduler {args.dask!r}: {err}") from None
+
+        def close():
+            client.close()
+            if cluster is not None:
+                cluster.close()
+
+        return client.get_executor(), close
+    workers = os.cpu_count() or 1 if args.workers is None else args.workers
+    if workers < 0:
+        raise CommandLineError(f"papf: --workers must be >= 0, got {workers}")
+    if workers == 0:
+        from experiments.runner import SerialExecutor
+
+        return SerialExecutor(), lambda: None
+    from concurrent.futures import ProcessPoolExecutor
+
+    pool = ProcessPoolExecutor(max_workers=workers)
+    return pool, lambda: pool.shutdown(cancel_futures=True)
+
+
+def _grid_run(args) -> int:
+    from experiments.runner import run_grid
+    from experiments.spec import DEFAULT_GRID, load_spec
+
+    spec = load_spec(args.spec if args.spec else DEFAULT_GRID)
+    out = writable_directory(args.out)
+    executor, close = _executor(args)
+    try:
+        report = run_grid(spec, out, executor=executor, force=args.force, retry_failed=args.retry_failed,
+                          progress=not args.quiet)
+    finally:
+        close()
+    print(report.line())
+    return 0
+
+
+def _grid_summary(args) -> int:
+    from experiments.analysis import DEFAULT_BY, paired_difference, summarize
+    from experiments.runner import load_results
+
+    runs, _ = load_results(args.dir)
+    by = args.by.split(",") if args.by else list(DEFAULT_BY)
+    unknown = [c for c in by if c not in runs.columns]
+    if unknown:
+        raise CommandLineError(f"papf: unknown --by column(s) {', '.join(unknown)}; "
+                               f"parameters: {', '.join(c for c in runs.columns if '.' in c or c == 'scenario')}")
+    table = summarize(runs, by)
+    out = Path(args.dir)
+    write_parquet(table, out / "summary.parquet")
+    table.to_csv(out / "summary.csv", index=False)
+    with pd.option_context("display.width", 200, "display.max_columns", 40):
+        print(table.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
+    if args.compare:
+        a, b = args.compare
+        diff = paired_difference(runs, a, b, metric=args.metric)
+        print(diff.to_string(index=False, float_format=lambda v: f"{v:.4f}"))
+    print(f"wrote {out / 'summary.csv'} and {out / 'summary.parquet'}")
+    return 0
+
+
+def _grid_plot(args) -> int:
+    from experiments.grid_figures import grid_figures
+    from experiments.runner import load_results
+
+    runs, _ = load_results(args.dir)
+    files = grid_figures(runs, Path(args.dir) / "figures", metric=args.metric)
+    print(f"wrote {len(files)} figures to {Path(args.dir) / 'figures'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="papf", description="Probability-based APF under obstacle uncertainty.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -75,6 +161,29 @@ def build_parser() -> argparse.ArgumentParser:
     paper.set_defaults(run=_paper)
     listing = sub.add_parser("list", help="print the registered scenarios and stages")
     listing.set_defaults(run=_list)
+
+    grid = sub.add_parser("grid", help="run and analyse experiment grids")
+    grid_sub = grid.add_subparsers(dest="grid_command", required=True, parser_class=_Parser)
+    run = grid_sub.add_parser("run", help="run a grid spec (default: the built-in grid)")
+    run.add_argument("spec", nargs="?", help="TOML grid spec")
+    run.add_argument("--out", required=True, help="output directory")
+    backend = run.add_mutually_exclusive_group()
+    backend.add_argument("--workers", type=int, default=None, help="processes (0: serial; default one per core)")
+    backend.add_argument("--dask", metavar="local|ADDRESS", help="run on Dask: a LocalCluster or a scheduler address")
+    run.add_argument("--force", action="store_true", help="start over if the directory holds another spec")
+    run.add_argument("--retry-failed", action="store_true", help="run again the runs that failed")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(run=_grid_run)
+    summary = grid_sub.add_parser("summary", help="grouped summary with 95 %% intervals")
+    summary.add_argument("dir")
+    summary.add_argument("--by", help="comma-separated grouping columns (default scenario,planner.name,tracker.name)")
+    summary.add_argument("--compare", nargs=2, metavar=("A", "B"), help="paired comparison of two planners")
+    summary.add_argument("--metric", default="max_p_any", help="metric of the paired comparison")
+    summary.set_defaults(run=_grid_summary)
+    plot = grid_sub.add_parser("plot", help="standard figures of a grid")
+    plot.add_argument("dir")
+    plot.add_argument("--metric", default="max_p_any", help="metric on the y axis")
+    plot.set_defaults(run=_grid_plot)
     return parser
 
 

@@ -1,0 +1,92 @@
+"""Grouped summaries of a grid's runs table, with 95 % confidence intervals."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+# (column in the runs table, name in the summary); rates get exact binomial intervals,
+# means a Student t interval.
+RATES = (("outcome", "success"), ("entered_danger_zone", "danger_zone"))
+MEANS = (("max_p_any", "peak_p"), ("mean_p_any", "mean_p"), ("min_clearance_m", "clearance_m"),
+         ("path_length_m", "path_length_m"), ("time_to_goal_s", "time_to_goal_s"))
+DEFAULT_BY = ("scenario", "planner.name", "tracker.name")
+
+
+def rate_interval(successes: int, n: int) -> tuple[float, float]:
+    """Clopper–Pearson (exact binomial) 95 % interval."""
+    if n == 0:
+        return float("nan"), float("nan")
+    ci = stats.binomtest(int(successes), int(n)).proportion_ci(confidence_level=0.95, method="exact")
+    return float(ci.low), float(ci.high)
+
+
+def mean_interval(values: np.ndarray) -> tuple[float, float, float]:
+    """(mean, low, high): Student t 95 % interval of the mean of the finite values."""
+    values = np.asarray(values, float)
+    values = values[np.isfinite(values)]
+    if values.size == 0:
+        return float("nan"), float("nan"), float("nan")
+    mean = float(values.mean())
+    if values.size == 1:
+        return mean, float("nan"), float("nan")
+    half = float(stats.t.ppf(0.975, values.size - 1) * values.std(ddof=1) / np.sqrt(values.size))
+    return mean, mean - half, mean + half
+
+
+def summarize(runs: pd.DataFrame, by=DEFAULT_BY) -> pd.DataFrame:
+    """One row per group: runs, failed runs, and per metric its value and 95 % interval
+    (``<name>``, ``<name>_lo``, ``<name>_hi``). Runs with status "error" are counted, not
+    averaged."""
+    by = [c for c in by if c in runs.columns]
+    missing = [c for c in by if c not in runs.columns]
+    if missing:
+        raise ValueError(f"unknown grouping columns {missing}; columns: {', '.join(runs.columns)}")
+    rows = []
+    groups = runs.groupby(by, sort=False, dropna=False) if by else [((), runs)]
+    for key, group in groups:
+        key = key if isinstance(key, tuple) else (key,)
+        ok = group[group["status"] == "ok"]
+        row = dict(zip(by, key))
+        row["runs"] = int(len(group))
+        row["errors"] = int((group["status"] != "ok").sum())
+        for column, name in RATES:
+            if column not in ok:
+                continue
+            hits = int((ok[column] == "reached").sum()) if column == "outcome" else int(ok[column].astype(bool).sum())
+            lo, hi = rate_interval(hits, len(ok))
+            row[f"{name}_rate"], row[f"{name}_rate_lo"], row[f"{name}_rate_hi"] = (
+                hits / len(ok) if len(ok) else float("nan"), lo, hi)
+        for column, name in MEANS:
+            if column not in ok:
+                continue
+            values = ok[column] if column != "time_to_goal_s" else ok.loc[ok["outcome"] == "reached", column]
+            row[name], row[f"{name}_lo"], row[f"{name}_hi"] = mean_interval(values.to_numpy(float))
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def paired_difference(runs: pd.DataFrame, a: str, b: str, metric: str = "max_p_any", column="planner.name"):
+    """Paired comparison of two values of ``column`` (default two planners) on common
+    worlds: runs that agree on every other parameter and the replicate share their seed,
+    so each pair sees the same world and noise. Returns a table per scenario of the mean
+    difference a − b of ``metric``, its 95 % t interval and the number of pairs."""
+    if metric not in runs.columns:
+        raise ValueError(f"unknown metric {metric!r}")
+    ok = runs[runs["status"] == "ok"]
+    params = [c for c in ok.columns if "." in c or c == "scenario"]
+    keys = [c for c in params if c != column] + ["replicate"]
+    left = ok[ok[column] == a].set_index(keys)[metric]
+    right = ok[ok[column] == b].set_index(keys)[metric]
+    joined = pd.concat([left.rename("a"), right.rename("b")], axis=1, join="inner").dropna()
+    if joined.empty:
+        raise ValueError(f"no common runs of {column} = {a!r} and {b!r}")
+    joined = joined.reset_index()
+    rows = []
+    for scenario, group in joined.groupby("scenario", sort=False):
+        diff = (group["a"] - group["b"]).to_numpy()
+        mean, lo, hi = mean_interval(diff)
+        rows.append({"scenario": scenario, "metric": metric, "a": a, "b": b, "pairs": int(len(diff)),
+                     "mean_difference": mean, "lo": lo, "hi": hi})
+    return pd.DataFrame(rows)

@@ -1,0 +1,61 @@
+"""Standard figures of a grid: a metric against each numeric axis, one line per planner,
+with 95 % intervals. Imports matplotlib, like the paper figures."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from experiments.analysis import mean_interval  # noqa: E402
+
+
+def grid_figures(runs, out: Path, *, metric="max_p_any") -> list[Path]:
+    """One PNG per numeric parameter that varies in the grid (per scenario), plus a bar
+    chart per scenario of the metric by planner and tracker; returns the paths."""
+    if metric not in runs.columns:
+        raise ValueError(f"unknown metric {metric!r}; numeric columns: "
+                         f"{', '.join(c for c in runs.columns if runs[c].dtype.kind in 'fi')}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    ok = runs[runs["status"] == "ok"]
+    files = []
+    axes = [c for c in ok.columns if "." in c and ok[c].dtype.kind in "fi" and ok[c].nunique() > 1]
+    for scenario, sub in ok.groupby("scenario", sort=False):
+        for axis in axes:
+            fig, ax = plt.subplots(figsize=(6, 4))
+            for planner, group in sub.groupby("planner.name", sort=False):
+                xs = sorted(group[axis].unique())
+                stats = [mean_interval(group.loc[group[axis] == x, metric].to_numpy(float)) for x in xs]
+                mean = np.array([s[0] for s in stats])
+                lo = np.array([s[1] for s in stats])
+                hi = np.array([s[2] for s in stats])
+                ax.plot(xs, mean, marker="o", label=planner)
+                ax.fill_between(xs, lo, hi, alpha=0.2)
+            ax.set(xlabel=axis, ylabel=metric, title=f"{scenario}: {metric} against {axis} (95 % CI)")
+            ax.legend(fontsize=8)
+            fig.tight_layout()
+            path = out / f"{scenario}_{metric}_vs_{axis}.png"
+            fig.savefig(path, dpi=110)
+            plt.close(fig)
+            files.append(path)
+        fig, ax = plt.subplots(figsize=(7, 4))
+        labels, means, errors = [], [], []
+        for key, group in sub.groupby(["planner.name", "tracker.name"], sort=False):
+            m, lo, hi = mean_interval(group[metric].to_numpy(float))
+            labels.append(" / ".join(key))
+            means.append(m)
+            errors.append([m - lo if np.isfinite(lo) else 0.0, hi - m if np.isfinite(hi) else 0.0])
+        ax.bar(range(len(labels)), means, yerr=np.array(errors).T, capsize=3)
+        ax.set_xticks(range(len(labels)), labels, rotation=45, ha="right", fontsize=8)
+        ax.set(ylabel=metric, title=f"{scenario}: {metric} by planner / tracker (95 % CI)")
+        fig.tight_layout()
+        path = out / f"{scenario}_{metric}_by_stage.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        files.append(path)
+    return files
