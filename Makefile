@@ -17,10 +17,13 @@ $(STAMP): $(BIN)/python pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/papf paper --out $(OUT)/paper
+	$(BIN)/papf grid run --out $(OUT)/grid
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+paper: $(STAMP)
+	$(BIN)/papf paper --out $(OUT)/paper
 
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not statistical"
@@ -28,6 +31,7 @@ test-fast: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/collision_probability.py
 	$(BIN)/python benchmarks/tracker_steps.py
+	$(BIN)/python benchmarks/grid_throughput.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache

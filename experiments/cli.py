@@ -115,6 +115,10 @@ def _grid_run(args) -> int:
     finally:
         close()
     print(report.line())
+    if not args.spec:  # the built-in grid is the main job: its summary, figures and the paper's
+        _grid_summary(argparse.Namespace(dir=str(out), by=None, compare=("papf", "apf"), metric="max_p_any"))
+        _grid_plot(argparse.Namespace(dir=str(out), metric="max_p_any"))
+        _paper(argparse.Namespace(out=str(out / "paper"), seeds=20))
     return 0
 
 

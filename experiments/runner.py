@@ -31,8 +31,9 @@ from experiments.spec import Cell, GridSpec, build_stages
 from pipeline.episode import run_episode
 
 IDENTITY = ("scenario", "planner", "tracker", "vehicle", "seed")  # already among the parameters
-# Rough seconds per run, by tracker, to size chunks to about a second of work.
-_COST = {"oracle": 0.03, "ekf": 0.8, "converted-kf": 0.8, "ukf": 2.0}
+# Rough seconds per step, by tracker, to size chunks to about a second of work.
+_STEP_COST = {"oracle": 4e-5, "ekf": 8e-4, "converted-kf": 8e-4, "ukf": 2e-3}
+_TYPICAL_STEPS = 800
 _CHUNK_SECONDS = 1.0
 
 
@@ -163,9 +164,10 @@ class GridReport:
     failed: int
     skipped: int
     path: Path
+    seconds: float = 0.0
 
     def line(self) -> str:
-        return (f"runs: {self.done} done, {self.failed} failed, {self.skipped} skipped; "
+        return (f"runs: {self.done} done, {self.failed} failed, {self.skipped} skipped in {self.seconds:.1f} s; "
                 f"tables in {self.path / 'runs'}")
 
 
@@ -175,7 +177,9 @@ def _chunks(tasks, chunk_size):
 
 
 def chunk_size_for(cell: Cell) -> int:
-    cost = _COST.get(str(cell.get("tracker.name")), 1.0)
+    """Runs per task: about a second of work, from the tracker and the step limit."""
+    steps = min(cell.get("run.max_steps") or _TYPICAL_STEPS, _TYPICAL_STEPS)
+    cost = _STEP_COST.get(str(cell.get("tracker.name")), 1e-3) * steps
     return max(1, int(round(_CHUNK_SECONDS / cost)))
 
 
@@ -200,6 +204,7 @@ def run_grid(spec: GridSpec, out, *, executor: Executor | None = None, force=Fal
 
         bar = tqdm(total=len(pending), unit="run", desc="grid", smoothing=0.1)
     done = failed = 0
+    started = time.perf_counter()
     sequence = directory.next_sequence()
     # a bounded window of chunks in flight: memory does not grow with the grid
     queue = iter(chunks)
@@ -230,7 +235,8 @@ def run_grid(spec: GridSpec, out, *, executor: Executor | None = None, force=Fal
             bar.close()
         for future in in_flight:
             future.cancel()
-    return GridReport(done - failed, failed, len(tasks) - len(pending), directory.path)
+    return GridReport(done - failed, failed, len(tasks) - len(pending), directory.path,
+                      time.perf_counter() - started)
 
 
 def load_results(path) -> tuple[pd.DataFrame, pd.DataFrame | None]:

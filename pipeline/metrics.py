@@ -64,7 +64,7 @@ def episode_metrics(steps: pd.DataFrame, n: int, dt: float, danger_radius: float
         "path_length_m": path_length(x, y),
         "max_p_any": float(np.max(p_any)),
         "mean_p_any": float(np.mean(moving)) if len(moving) else float(p_any[0]),
-        "integrated_risk": float(np.sum(moving) * dt),
+        "integrated_risk_s": float(np.sum(moving) * dt),
         "heading_variation_rad": heading_variation(steps["heading_command"].to_numpy()),
     }
     if n:

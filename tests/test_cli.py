@@ -54,3 +54,63 @@ def test_list_names_the_stages(capsys):
     assert main(["list"]) == 0
     out = capsys.readouterr().out
     assert "paper-case1" in out and "papf-exact" in out and "converted-kf" in out
+
+
+GRID = """
+replicates = 2
+seed = 1
+[base]
+scenario = "paper-case1"
+run = { max_steps = 60 }
+[axes]
+"planner.name" = ["papf", "apf"]
+"""
+
+
+def test_grid_run_progress_summary_and_plot(tmp_path):
+    spec = tmp_path / "g.toml"
+    spec.write_text(GRID)
+    out = tmp_path / "out"
+    loud = run_cli("grid", "run", str(spec), "--out", str(out), "--workers", "0")
+    assert loud.returncode == 0 and "run/s" in loud.stderr  # the tqdm bar, with its rate
+    assert loud.stdout.strip().splitlines()[-1].startswith("runs: 4 done, 0 failed, 0 skipped")
+    quiet = run_cli("grid", "run", str(spec), "--out", str(out), "--quiet")
+    assert quiet.returncode == 0 and quiet.stderr == "" and "0 done, 0 failed, 4 skipped" in quiet.stdout
+    summary = run_cli("grid", "summary", str(out), "--by", "planner.name", "--compare", "papf", "apf")
+    assert summary.returncode == 0 and "success_rate" in summary.stdout and "mean_difference" in summary.stdout
+    assert (out / "summary.csv").exists()
+    plot = run_cli("grid", "plot", str(out))
+    assert plot.returncode == 0 and list((out / "figures").glob("*.png"))
+    bad_by = run_cli("grid", "summary", str(out), "--by", "colour")
+    assert bad_by.returncode == 2 and "unknown --by column(s) colour" in bad_by.stderr
+
+
+@pytest.mark.parametrize("setup, message", [
+    ("missing", "spec file not found"),
+    ("malformed", "malformed spec"),
+    ("unknown-key", "unknown key 'replicate'"),
+    ("unwritable", "cannot write to output directory"),
+    ("dask", "cannot reach Dask scheduler"),
+])
+def test_grid_errors_are_one_line_and_keep_what_was_written(tmp_path, setup, message):
+    spec = tmp_path / "g.toml"
+    spec.write_text(GRID)
+    out = tmp_path / "out"
+    assert run_cli("grid", "run", str(spec), "--out", str(out), "--quiet").returncode == 0
+    before = sorted(p.name for p in (out / "runs").iterdir())
+    args = ["grid", "run", str(spec), "--out", str(out), "--quiet"]
+    if setup == "missing":
+        args[2] = str(tmp_path / "none.toml")
+    elif setup == "malformed":
+        spec.write_text("replicates = [")
+    elif setup == "unknown-key":
+        spec.write_text("replicate = 3")
+    elif setup == "unwritable":
+        (tmp_path / "file").write_text("x")
+        args[4] = str(tmp_path / "file" / "out")
+    else:
+        args += ["--dask", "tcp://127.0.0.1:9"]
+    result = run_cli(*args)
+    assert result.returncode == 2 and message in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and "Traceback" not in result.stderr
+    assert sorted(p.name for p in (out / "runs").iterdir()) == before  # nothing written is lost

@@ -12,7 +12,7 @@ from pipeline.scenarios import PAPER_GOAL, PAPER_START, PRINTED_O3_COVARIANCE
 from planning.planners import ClassicAPF, ProbabilisticAPF
 
 SUMMARY_COLUMNS = {"scenario", "planner", "seed", "outcome", "time_to_goal_s", "path_length_m", "max_p_any",
-                   "mean_p_any", "integrated_risk", "heading_variation_rad"}
+                   "mean_p_any", "integrated_risk_s", "heading_variation_rad"}
 
 
 def test_paper_scenarios_are_as_assumed():
@@ -54,7 +54,7 @@ def test_one_call_runs_one_episode_and_returns_both_tables():
     p = episode.steps[["p_1", "p_2", "p_3"]].to_numpy()
     assert episode.steps["p_any"].to_numpy() == pytest.approx(1 - np.prod(1 - p, axis=1))
     assert episode.summary["time_to_goal_s"] == pytest.approx(episode.steps["t"].iloc[-1])
-    assert episode.summary["integrated_risk"] == pytest.approx(episode.steps["p_any"].iloc[:-1].sum() * 0.1)
+    assert episode.summary["integrated_risk_s"] == pytest.approx(episode.steps["p_any"].iloc[:-1].sum() * 0.1)
 
 
 def test_timeout_when_the_step_limit_is_reached():

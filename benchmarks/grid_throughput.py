@@ -1,0 +1,65 @@
+"""Benchmark of the grid runner: runs per second with 1 and 2 worker processes and with
+Dask ``local``, and the runner's peak memory for 2·10³ against 10⁴ runs (it streams
+shards to disk, so memory must not grow with the number of runs).
+
+Run: ``.venv/bin/python benchmarks/grid_throughput.py`` (takes a few minutes).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+SPEC = """
+replicates = {replicates}
+seed = 1
+[base]
+scenario = "paper-case1"
+tracker = {{ name = "oracle" }}
+run = {{ max_steps = 40 }}
+[axes]
+"planner.name" = ["papf", "apf"]
+"planner.epsilon" = [0.1, 0.2, 0.3, 0.4, 0.5]
+"""
+
+
+def best(replicates, *backend, repeat=3):
+    """Best of ``repeat`` runs (timings on this machine vary by 10 % from run to run)."""
+    results = [run(replicates, *backend) for _ in range(repeat)]
+    return max(r[0] for r in results), max(r[1] for r in results)
+
+
+def run(replicates, *backend):
+    with tempfile.TemporaryDirectory() as folder:
+        spec = Path(folder) / "spec.toml"
+        spec.write_text(SPEC.format(replicates=replicates))
+        code = ("import resource, sys; from experiments.cli import main; rc = main(sys.argv[1:]); "
+                "print('maxrss', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss); sys.exit(rc)")
+        done = subprocess.run([sys.executable, "-c", code, "grid", "run", str(spec), "--out", str(Path(folder) / "out"),
+                               "--quiet", *backend], capture_output=True, text=True)
+        if done.returncode:
+            raise SystemExit(done.stderr)
+        # the runner's own clock: from the first task submitted to the last shard written
+        # (the workers' start-up included, the interpreter's and the cluster's not)
+        seconds = float(done.stdout.split(" skipped in ")[1].split(" s;")[0])
+        rss = int(done.stdout.split("maxrss")[-1])
+        return 10 * replicates / seconds, rss / 1024
+
+
+def main():
+    replicates = 1000  # 10 cells × 1000 = 10⁴ runs
+    print(f"grid of {10 * replicates:,} short runs (oracle, 40 steps each)")
+    one, _ = best(replicates, "--workers", "1")
+    two, rss_big = best(replicates, "--workers", "2")
+    dask, _ = best(replicates, "--dask", "local")
+    print(f"  1 worker      {one:8.0f} runs/s")
+    print(f"  2 workers     {two:8.0f} runs/s   ({two / one:.2f}x one worker)")
+    print(f"  Dask local    {dask:8.0f} runs/s   ({dask / one:.2f}x one worker)")
+    _, rss_small = run(replicates // 5, "--workers", "2")
+    print(f"  runner peak memory: {rss_small:.0f} MiB for {2 * replicates:,} runs, {rss_big:.0f} MiB for {10 * replicates:,}")
+
+
+if __name__ == "__main__":
+    main()

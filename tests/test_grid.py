@@ -1,0 +1,245 @@
+"""Experiment grids: spec validation, the runner on every backend, resume and faults."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from experiments import runner as runner_module
+from experiments.analysis import mean_interval, paired_difference, rate_interval, summarize
+from experiments.runner import SerialExecutor, load_results, run_grid, run_seed
+from experiments.spec import DEFAULT_GRID, SpecError, load_spec, parse_spec
+
+ISSUE_EXAMPLE = """
+replicates = 20
+seed = 2026
+[base]
+scenario = "paper-case2"
+planner = { name = "papf", eta_p = 20.0 }
+tracker = { name = "ekf" }
+sensor = { sigma_range = 0.5 }
+[axes]
+"scenario" = ["paper-case1", "paper-case2"]
+"planner.name" = ["papf", "papf-exact", "apf"]
+"tracker.name" = ["oracle", "ekf", "ukf"]
+"sensor.sigma_range" = [0.25, 0.5, 1.0]
+"""
+
+SMALL = {"replicates": 3, "seed": 5, "steps": True,
+         "base": {"scenario": "paper-case1", "run": {"max_steps": 120}},
+         "axes": {"planner.name": ["papf", "apf"], "planner.eta_p": [10.0, 20.0]}}
+
+
+def table(path):
+    runs, steps = load_results(path)
+    return runs.drop(columns=["wall_time_s"]), steps
+
+
+def write_spec(tmp_path, text, name="spec.toml"):
+    path = tmp_path / name
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+# --- spec -------------------------------------------------------------------------------
+
+def test_the_issue_example_expands_in_order(tmp_path):
+    spec = load_spec(write_spec(tmp_path, ISSUE_EXAMPLE))
+    assert len(spec.cells) == 2 * 3 * 3 * 3 and spec.replicates == 20 and spec.seed == 2026
+    first, second, last = spec.cells[0], spec.cells[1], spec.cells[-1]
+    assert first.get("scenario") == "paper-case1" and first.get("sensor.sigma_range") == 0.25
+    assert second.get("sensor.sigma_range") == 0.5  # the last axis varies fastest
+    assert last.get("scenario") == "paper-case2" and last.get("tracker.name") == "ukf"
+    assert load_spec(write_spec(tmp_path, ISSUE_EXAMPLE, "again.toml")).cells == spec.cells
+
+
+def test_subgrids_leave_out_combinations():
+    spec = parse_spec({"base": {"scenario": "paper-case1"}, "axes": {"planner.name": ["papf", "apf"]},
+                       "subgrid": [{"axes": {"tracker.name": ["oracle"]}},
+                                   {"axes": {"tracker.name": ["ekf"], "sensor.sigma_range": [0.25, 1.0]}}]})
+    combos = [(c.get("planner.name"), c.get("tracker.name"), c.get("sensor.sigma_range")) for c in spec.cells]
+    assert len(combos) == 2 + 4 and ("papf", "oracle", None) in combos and ("apf", "ekf", 1.0) in combos
+
+
+@pytest.mark.parametrize("raw, message", [
+    ({"replicate": 3}, "unknown key 'replicate'; valid: replicates, seed, steps, base, axes, subgrid"),
+    ({"base": {"planer": {"name": "papf"}}}, "unknown key base.planer; valid: scenario, planner"),
+    ({"base": {"planner": {"name": "papf", "eta": 3.0, "gain": 1}}}, "unknown key planner.gain; valid: "),
+    ({"base": {"planner": {"name": "rrt"}}}, "planner.name: unknown planner 'rrt'; known: papf, papf-exact, apf"),
+    ({"base": {"tracker": {"name": "pf"}}}, "tracker.name: unknown tracker 'pf'; known: oracle, ekf"),
+    ({"base": {"sensor": {"sigma_rang": 1.0}}}, "unknown key sensor.sigma_rang; valid: sigma_range"),
+    ({"axes": {"sensor.sigma_range": [0.5, -1.0]}}, "sensor: sensor sigma_range must be a positive"),
+    ({"axes": {"planner.eta_p": []}}, "must be a non-empty list"),
+    ({"axes": {"colour": [1]}}, "unknown axis 'colour'"),
+    ({"axes": {"scenario": ["paper-case3"]}}, "scenario: unknown scenario 'paper-case3'; known: paper-case1"),
+    ({"replicates": 0}, "replicates must be a positive integer"),
+    ({"base": {"run": {"max_steps": -5}}}, "run.max_steps must be a positive integer"),
+])
+def test_bad_specs_are_rejected_before_any_run(raw, message):
+    with pytest.raises(SpecError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        parse_spec(raw)
+
+
+def test_shipped_grids_are_valid():
+    assert load_spec(DEFAULT_GRID).runs == 840
+    assert load_spec(DEFAULT_GRID.with_name("eta_rs_sweep.toml")).runs == 120
+
+
+def test_seeds_depend_on_scenario_and_replicate_only():
+    a = run_seed(7, "paper-case1", 3).generate_state(2)
+    assert np.array_equal(a, run_seed(7, "paper-case1", 3).generate_state(2))
+    assert not np.array_equal(a, run_seed(7, "paper-case2", 3).generate_state(2))
+    assert not np.array_equal(a, run_seed(7, "paper-case1", 4).generate_state(2))
+
+
+# --- runner -----------------------------------------------------------------------------
+
+def test_tables_are_identical_whatever_the_backend(tmp_path):
+    spec = parse_spec(SMALL)
+    run_grid(spec, tmp_path / "serial", executor=SerialExecutor(), progress=False)
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        run_grid(spec, tmp_path / "pool", executor=pool, progress=False)
+    serial, serial_steps = table(tmp_path / "serial")
+    pool_runs, pool_steps = table(tmp_path / "pool")
+    pd.testing.assert_frame_equal(serial, pool_runs)
+    pd.testing.assert_frame_equal(serial_steps.sort_values(["run_id", "step"]).reset_index(drop=True),
+                                  pool_steps.sort_values(["run_id", "step"]).reset_index(drop=True))
+    assert len(serial) == spec.runs and serial["run_id"].is_unique
+    assert {"run_id", "cell_id", "replicate", "status", "planner.name", "planner.eta_p", "max_p_any",
+            "path_length_m", "time_to_goal_s"} <= set(serial.columns)
+    manifest = json.loads((tmp_path / "serial" / "manifest.json").read_text())
+    assert manifest["spec_hash"] == spec.spec_hash and manifest["seed"] == 5 and manifest["versions"]["numpy"]
+    assert pd.read_parquet(tmp_path / "serial" / "runs").shape[0] == spec.runs
+
+
+def test_paired_runs_share_their_world(tmp_path):
+    spec = parse_spec(SMALL)
+    run_grid(spec, tmp_path, progress=False)
+    runs, steps = load_results(tmp_path)
+    truth = steps.groupby("run_id")["truth_x_1"].first()
+    papf = runs[(runs["planner.name"] == "papf") & (runs["planner.eta_p"] == 10.0)]
+    apf = runs[(runs["planner.name"] == "apf") & (runs["planner.eta_p"] == 10.0)]
+    for r in range(3):
+        a = papf.loc[papf["replicate"] == r, "run_id"].item()
+        b = apf.loc[apf["replicate"] == r, "run_id"].item()
+        assert truth[a] == truth[b]
+    diff = paired_difference(runs, "papf", "apf")
+    assert diff["pairs"].item() == 6 and diff["mean_difference"].item() < 0
+
+
+def test_rerun_skips_and_a_changed_spec_is_refused(tmp_path):
+    spec = parse_spec(SMALL)
+    first = run_grid(spec, tmp_path, progress=False)
+    again = run_grid(spec, tmp_path, progress=False)
+    assert first.done == spec.runs and again.done == 0 and again.skipped == spec.runs
+    changed = parse_spec(SMALL | {"replicates": 2})
+    with pytest.raises(ValueError, match="holds a different grid"):
+        run_grid(changed, tmp_path, progress=False)
+    report = run_grid(changed, tmp_path, force=True, progress=False)
+    assert report.done == changed.runs and len(load_results(tmp_path)[0]) == changed.runs
+
+
+def test_a_failing_run_becomes_a_row_and_retry_failed_reruns_it(tmp_path, monkeypatch):
+    spec = parse_spec(SMALL | {"steps": False})
+    real = runner_module.run_episode
+
+    def flaky(scenario, planner, *, seed, **kwargs):
+        if planner.name == "apf":
+            raise RuntimeError("sensor on fire")
+        return real(scenario, planner, seed=seed, **kwargs)
+
+    monkeypatch.setattr(runner_module, "run_episode", flaky)
+    report = run_grid(spec, tmp_path, progress=False)
+    runs, _ = load_results(tmp_path)
+    assert report.failed == 6 and report.done == 6
+    assert (runs.loc[runs["planner.name"] == "apf", "error"] == "RuntimeError: sensor on fire").all()
+    assert (runs.loc[runs["planner.name"] == "papf", "status"] == "ok").all()
+    monkeypatch.setattr(runner_module, "run_episode", real)
+    assert run_grid(spec, tmp_path, progress=False).done == 0  # errors count as finished ...
+    retried = run_grid(spec, tmp_path, retry_failed=True, progress=False)  # ... until retried
+    runs, _ = load_results(tmp_path)
+    assert retried.done == 6 and len(runs) == spec.runs and (runs["status"] == "ok").all()
+
+
+# --- killed at any point --------------------------------------------------------------------
+
+KILL_SPEC = """
+replicates = 10
+seed = 11
+[base]
+scenario = "paper-case1"
+tracker = { name = "ekf" }
+run = { max_steps = 200 }
+[axes]
+"planner.name" = ["papf", "apf"]
+"planner.epsilon" = [0.2, 0.3]
+"""
+
+
+def _papf(*args):
+    return subprocess.Popen([sys.executable, "-m", "experiments.cli", "grid", "run", *args],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    """The kill grid's spec and its table, run once without interruption."""
+    folder = tmp_path_factory.mktemp("kill")
+    spec = write_spec(folder, KILL_SPEC)
+    assert subprocess.run([sys.executable, "-m", "experiments.cli", "grid", "run", str(spec), "--out",
+                           str(folder / "reference"), "--workers", "0", "--quiet"], capture_output=True).returncode == 0
+    return spec, table(folder / "reference")[0]
+
+
+@pytest.mark.parametrize("backend", [["--workers", "2"], ["--dask", "local"]])
+def test_sigkill_and_rerun_gives_the_uninterrupted_table(tmp_path, backend, uninterrupted):
+    spec, expected = uninterrupted
+    out = tmp_path / "killed"
+    written = []
+    for shards in (0, 2, 5):  # before anything, then after some shards were written
+        process = _papf(str(spec), "--out", str(out), *backend, "--quiet")
+        deadline = time.time() + 60
+        while time.time() < deadline and process.poll() is None:
+            if len(list((out / "runs").glob("part-*.parquet"))) >= shards and (shards or time.time() > deadline - 59.7):
+                break
+            time.sleep(0.02)
+        assert process.poll() is None, "the grid finished before it could be killed"
+        os.killpg(process.pid, signal.SIGKILL)  # the runner and every worker it started
+        process.wait()
+        written.append(len(load_results(out)[0]) if list((out / "runs").glob("part-*.parquet")) else 0)
+    assert written[-1] < 40  # killed part-way through
+    finish = subprocess.run([sys.executable, "-m", "experiments.cli", "grid", "run", str(spec), "--out", str(out),
+                             *backend, "--quiet"], capture_output=True, text=True)
+    assert finish.returncode == 0, finish.stderr
+    killed, _ = table(out)
+    pd.testing.assert_frame_equal(killed, expected)
+    assert killed["run_id"].is_unique and len(killed) == 40
+
+
+# --- analysis ---------------------------------------------------------------------------
+
+def test_intervals():
+    lo, hi = rate_interval(5, 10)
+    assert lo == pytest.approx(0.187086, abs=1e-5) and hi == pytest.approx(0.812914, abs=1e-5)  # Clopper-Pearson
+    mean, lo, hi = mean_interval(np.array([1.0, 2.0, 3.0, 4.0]))
+    assert mean == 2.5 and hi - mean == pytest.approx(3.182446 * np.std([1, 2, 3, 4], ddof=1) / 2, rel=1e-5)
+
+
+def test_summary_groups_and_counts(tmp_path):
+    run_grid(parse_spec(SMALL | {"steps": False}), tmp_path, progress=False)
+    runs, _ = load_results(tmp_path)
+    summary = summarize(runs, ["planner.name", "planner.eta_p"])
+    assert len(summary) == 4 and (summary["runs"] == 3).all()
+    assert {"success_rate", "success_rate_lo", "danger_zone_rate", "peak_p", "peak_p_lo", "peak_p_hi",
+            "clearance_m", "path_length_m", "time_to_goal_s"} <= set(summary.columns)
+    assert (summary["peak_p_lo"] <= summary["peak_p"]).all() and (summary["peak_p"] <= summary["peak_p_hi"]).all()
