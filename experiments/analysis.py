@@ -7,7 +7,7 @@ import pandas as pd
 from scipy import stats
 
 # (column in the runs table, name in the summary); rates get exact binomial intervals,
-# means a Student t interval.
+# means a percentile bootstrap interval (scipy.stats.bootstrap, seeded).
 RATES = (("outcome", "success"), ("entered_danger_zone", "danger_zone"))
 MEANS = (("max_p_any", "peak_p"), ("mean_p_any", "mean_p"), ("min_clearance_m", "clearance_m"),
          ("path_length_m", "path_length_m"), ("time_to_goal_s", "time_to_goal_s"))
@@ -22,8 +22,12 @@ def rate_interval(successes: int, n: int) -> tuple[float, float]:
     return float(ci.low), float(ci.high)
 
 
-def mean_interval(values: np.ndarray) -> tuple[float, float, float]:
-    """(mean, low, high): Student t 95 % interval of the mean of the finite values."""
+BOOTSTRAP_RESAMPLES = 2000
+
+
+def mean_interval(values: np.ndarray, seed: int = 0) -> tuple[float, float, float]:
+    """(mean, low, high): percentile bootstrap 95 % interval of the mean of the finite
+    values (``scipy.stats.bootstrap`` with a seeded generator, so a summary is repeatable)."""
     values = np.asarray(values, float)
     values = values[np.isfinite(values)]
     if values.size == 0:
@@ -31,8 +35,11 @@ def mean_interval(values: np.ndarray) -> tuple[float, float, float]:
     mean = float(values.mean())
     if values.size == 1:
         return mean, float("nan"), float("nan")
-    half = float(stats.t.ppf(0.975, values.size - 1) * values.std(ddof=1) / np.sqrt(values.size))
-    return mean, mean - half, mean + half
+    if np.all(values == values[0]):
+        return mean, mean, mean
+    result = stats.bootstrap((values,), np.mean, n_resamples=BOOTSTRAP_RESAMPLES, method="percentile",
+                             confidence_level=0.95, rng=np.random.default_rng(seed))
+    return mean, float(result.confidence_interval.low), float(result.confidence_interval.high)
 
 
 def summarize(runs: pd.DataFrame, by=DEFAULT_BY) -> pd.DataFrame:
@@ -71,7 +78,7 @@ def paired_difference(runs: pd.DataFrame, a: str, b: str, metric: str = "max_p_a
     """Paired comparison of two values of ``column`` (default two planners) on common
     worlds: runs that agree on every other parameter and the replicate share their seed,
     so each pair sees the same world and noise. Returns a table per scenario of the mean
-    difference a − b of ``metric``, its 95 % t interval and the number of pairs."""
+    difference a − b of ``metric``, its 95 % bootstrap interval and the number of pairs."""
     if metric not in runs.columns:
         raise ValueError(f"unknown metric {metric!r}")
     ok = runs[runs["status"] == "ok"]

@@ -231,8 +231,14 @@ def test_sigkill_and_rerun_gives_the_uninterrupted_table(tmp_path, backend, unin
 def test_intervals():
     lo, hi = rate_interval(5, 10)
     assert lo == pytest.approx(0.187086, abs=1e-5) and hi == pytest.approx(0.812914, abs=1e-5)  # Clopper-Pearson
-    mean, lo, hi = mean_interval(np.array([1.0, 2.0, 3.0, 4.0]))
-    assert mean == 2.5 and hi - mean == pytest.approx(3.182446 * np.std([1, 2, 3, 4], ddof=1) / 2, rel=1e-5)
+    # the bootstrap interval of a large normal sample is close to the t interval
+    sample = np.random.default_rng(4).normal(10.0, 2.0, 400)
+    mean, lo, hi = mean_interval(sample)
+    half_t = 1.966 * sample.std(ddof=1) / np.sqrt(sample.size)
+    assert lo < mean < hi and (hi - lo) / 2 == pytest.approx(half_t, rel=0.1)
+    assert mean_interval(sample) == (mean, lo, hi)  # seeded: repeatable
+    assert mean_interval(np.array([3.0, 3.0])) == (3.0, 3.0, 3.0)
+    assert np.isnan(mean_interval(np.array([1.0]))[1])
 
 
 def test_summary_groups_and_counts(tmp_path):
