@@ -19,7 +19,7 @@ from pipeline import get_scenario, run_episode  # noqa: E402
 from planning import collision_probability  # noqa: E402
 from planning.chords import chord_probability  # noqa: E402
 from planning.planners import ProbabilisticAPF  # noqa: E402
-from references import random_cases  # noqa: E402
+from references import random_cases, rotated_covariances  # noqa: E402
 
 N = 100_000
 
@@ -40,12 +40,7 @@ def planner_cases(rng, n):
     sa = rng.uniform(0.3, 2.0, n)
     sb = sa * np.sqrt(rng.uniform(1.0, 25.0, n))
     sb = np.minimum(sb, 3.0 * np.maximum(sa, 1.0))
-    angle = rng.uniform(0, np.pi, n)
-    c, s = np.cos(angle), np.sin(angle)
-    cov = np.empty((n, 2, 2))
-    cov[:, 0, 0] = c * c * sb**2 + s * s * sa**2
-    cov[:, 1, 1] = s * s * sb**2 + c * c * sa**2
-    cov[:, 0, 1] = cov[:, 1, 0] = c * s * (sb**2 - sa**2)
+    cov = rotated_covariances(sa, sb, rng.uniform(0, np.pi, n))
     radius = rng.uniform(2.0, 10.0, n)
     distance = 40.0 * np.sqrt(rng.random(n))
     bearing = rng.uniform(0, 2 * np.pi, n)

@@ -55,6 +55,16 @@ def monte_carlo_probability(mu, cov, radius, rng: np.random.Generator, n: int) -
     return float(p), float(np.sqrt(p * (1 - p) / n))
 
 
+def rotated_covariances(sa, sb, angle):
+    """(n, 2, 2) covariances with standard deviations sb along ``angle`` and sa across it."""
+    c, s = np.cos(angle), np.sin(angle)
+    cov = np.empty((np.shape(angle)[0], 2, 2))
+    cov[:, 0, 0] = c * c * sb**2 + s * s * sa**2
+    cov[:, 1, 1] = s * s * sb**2 + c * c * sa**2
+    cov[:, 0, 1] = cov[:, 1, 0] = c * s * (sb**2 - sa**2)
+    return cov
+
+
 def random_cases(rng: np.random.Generator, n: int, *, max_condition=1e4, radius_range=(0.01, 100.0)):
     """Cases spread over the accuracy domain: condition numbers log-uniform up to
     ``max_condition``, radius log-uniform in ``radius_range`` times σ_minor or σ_major,
@@ -62,12 +72,7 @@ def random_cases(rng: np.random.Generator, n: int, *, max_condition=1e4, radius_
     cond = 10 ** rng.uniform(0, np.log10(max_condition), n)
     sb = 10 ** rng.uniform(-0.5, 0.5, n)
     sa = sb / np.sqrt(cond)
-    angle = rng.uniform(0, np.pi, n)
-    c, s = np.cos(angle), np.sin(angle)
-    cov = np.empty((n, 2, 2))
-    cov[:, 0, 0] = c * c * sb**2 + s * s * sa**2
-    cov[:, 1, 1] = s * s * sb**2 + c * c * sa**2
-    cov[:, 0, 1] = cov[:, 1, 0] = c * s * (sb**2 - sa**2)
+    cov = rotated_covariances(sa, sb, rng.uniform(0, np.pi, n))
     lo, hi = np.log10(radius_range[0]), np.log10(radius_range[1])
     radius = 10 ** rng.uniform(lo, hi, n) * np.where(rng.random(n) < 0.5, sa, sb)
     spread = rng.choice([0.0, 0.3, 1.0, 3.0], size=(n, 1))

@@ -78,7 +78,25 @@ def _wrapped_residual(a, b):
     return np.array([[a[0, 0] - b[0, 0]], [math.remainder(a[1, 0] - b[1, 0], 2 * math.pi)]])
 
 
-class EKFFilter:
+class _ColumnStateFilter:
+    """What the EKF and KF wrappers share: a filterpy filter ``kf`` with a column state."""
+
+    def _after_update(self):
+        """Repair the covariance; (NIS of the update, whether it was repaired)."""
+        self.kf.P, repaired = repair_covariance(self.kf.P)
+        y = self.kf.y.reshape(2)
+        return float(y @ self.kf.SI @ y), repaired
+
+    @property
+    def mean(self):
+        return self.kf.x.reshape(-1).copy()
+
+    @property
+    def cov(self):
+        return self.kf.P.copy()
+
+
+class EKFFilter(_ColumnStateFilter):
     """filterpy ExtendedKalmanFilter with the range/bearing Jacobian and a wrapped bearing
     residual."""
 
@@ -97,17 +115,7 @@ class EKFFilter:
         dim = self.model.dim
         self.kf.update(np.asarray(z, float).reshape(2, 1), _position_jacobian, _position_measurement, R=R,
                        args=(pose, dim), hx_args=(pose,), residual=_wrapped_residual)
-        self.kf.P, repaired = repair_covariance(self.kf.P)
-        y = self.kf.y.reshape(2)
-        return float(y @ self.kf.SI @ y), repaired
-
-    @property
-    def mean(self):
-        return self.kf.x.reshape(-1).copy()
-
-    @property
-    def cov(self):
-        return self.kf.P.copy()
+        return self._after_update()
 
 
 class UKFFilter:
@@ -151,7 +159,7 @@ class UKFFilter:
         return self.kf.P.copy()
 
 
-class ConvertedKFFilter:
+class ConvertedKFFilter(_ColumnStateFilter):
     """filterpy KalmanFilter on the detection converted to Cartesian coordinates, with the
     converted covariance J R Jᵀ (a common baseline; biased at long range and large σ_b)."""
 
@@ -170,17 +178,7 @@ class ConvertedKFFilter:
         z = np.asarray(z, float).reshape(1, 2)
         point = polar_to_cartesian(z, pose)[0]
         self.kf.update(point.reshape(2, 1), R=converted_covariance(z, R, pose)[0])
-        self.kf.P, repaired = repair_covariance(self.kf.P)
-        y = self.kf.y.reshape(2)
-        return float(y @ self.kf.SI @ y), repaired
-
-    @property
-    def mean(self):
-        return self.kf.x.reshape(-1).copy()
-
-    @property
-    def cov(self):
-        return self.kf.P.copy()
+        return self._after_update()
 
 
 FILTERS = {"ekf": EKFFilter, "ukf": UKFFilter, "converted-kf": ConvertedKFFilter}
