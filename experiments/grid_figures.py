@@ -14,9 +14,18 @@ import numpy as np  # noqa: E402
 from experiments.analysis import mean_interval  # noqa: E402
 
 
+def _axis_panels(runs):
+    """((tracker, axis), runs) for every numeric parameter that varies among the runs of
+    one tracker: one figure each, one line per planner."""
+    for tracker, part in runs.groupby("tracker.name", sort=False):
+        for axis in [c for c in part.columns if "." in c and part[c].dtype.kind in "fi" and part[c].nunique() > 1]:
+            yield (tracker, axis), part
+
+
 def grid_figures(runs, out: Path, *, metric="max_p_any") -> list[Path]:
-    """One PNG per numeric parameter that varies in the grid (per scenario), plus a bar
-    chart per scenario of the metric by planner and tracker; returns the paths."""
+    """Per scenario: one PNG per tracker and numeric parameter that varies (the metric
+    against it, one line per planner, 95 % intervals), and a bar chart of the metric by
+    planner and tracker; returns the paths."""
     if metric not in runs.columns:
         raise ValueError(f"unknown metric {metric!r}; numeric columns: "
                          f"{', '.join(c for c in runs.columns if runs[c].dtype.kind in 'fi')}")
@@ -24,11 +33,10 @@ def grid_figures(runs, out: Path, *, metric="max_p_any") -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     ok = runs[runs["status"] == "ok"]
     files = []
-    axes = [c for c in ok.columns if "." in c and ok[c].dtype.kind in "fi" and ok[c].nunique() > 1]
     for scenario, sub in ok.groupby("scenario", sort=False):
-        for axis in axes:
+        for (tracker, axis), part in _axis_panels(sub):
             fig, ax = plt.subplots(figsize=(6, 4))
-            for planner, group in sub.groupby("planner.name", sort=False):
+            for planner, group in part.groupby("planner.name", sort=False):
                 xs = sorted(group[axis].unique())
                 stats = [mean_interval(group.loc[group[axis] == x, metric].to_numpy(float)) for x in xs]
                 mean = np.array([s[0] for s in stats])
@@ -36,10 +44,11 @@ def grid_figures(runs, out: Path, *, metric="max_p_any") -> list[Path]:
                 hi = np.array([s[2] for s in stats])
                 ax.plot(xs, mean, marker="o", label=planner)
                 ax.fill_between(xs, lo, hi, alpha=0.2)
-            ax.set(xlabel=axis, ylabel=metric, title=f"{scenario}: {metric} against {axis} (95 % CI)")
+            ax.set(xlabel=axis, ylabel=metric, title=f"{scenario}, tracker {tracker}: {metric} against {axis} (95 % CI)")
+            ax.title.set_fontsize(9)
             ax.legend(fontsize=8)
             fig.tight_layout()
-            path = out / f"{scenario}_{metric}_vs_{axis}.png"
+            path = out / f"{scenario}_{tracker}_{metric}_vs_{axis}.png"
             fig.savefig(path, dpi=110)
             plt.close(fig)
             files.append(path)
