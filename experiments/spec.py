@@ -20,7 +20,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 
 from pipeline.scenarios import SCENARIOS, get_scenario
-from pipeline.vehicles import HolonomicVehicle
+from pipeline.vehicles import HolonomicVehicle, UnicycleVehicle
 from planning.registry import PLANNERS, make_planner
 from tracking.registry import TRACKERS, make_tracker
 from tracking.sensors import RangeBearingSensor
@@ -28,7 +28,7 @@ from tracking.sensors import RangeBearingSensor
 DEFAULT_GRID = Path(__file__).with_name("grids") / "default.toml"
 TOP_LEVEL = ("replicates", "seed", "steps", "base", "axes", "subgrid")
 SECTIONS = ("scenario", "planner", "tracker", "sensor", "vehicle", "run")
-VEHICLES = {"holonomic": HolonomicVehicle}
+VEHICLES = {"holonomic": HolonomicVehicle, "unicycle": UnicycleVehicle}
 RUN_KEYS = ("dt", "max_steps")
 DEFAULTS = {"scenario": "paper-case2", "planner.name": "papf", "tracker.name": "oracle",
             "vehicle.name": "holonomic", "run.dt": 0.1}

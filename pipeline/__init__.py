@@ -2,7 +2,7 @@
 
 from pipeline.episode import Episode, run_episode
 from pipeline.scenarios import SCENARIOS, ObstaclePrior, Scenario, get_scenario
-from pipeline.vehicles import HolonomicVehicle, VehicleState
+from pipeline.vehicles import HolonomicVehicle, UnicycleVehicle, VehicleState
 
-__all__ = ["Episode", "HolonomicVehicle", "ObstaclePrior", "SCENARIOS", "Scenario", "VehicleState",
+__all__ = ["Episode", "HolonomicVehicle", "ObstaclePrior", "SCENARIOS", "Scenario", "UnicycleVehicle", "VehicleState",
            "get_scenario", "run_episode"]

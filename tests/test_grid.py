@@ -249,3 +249,13 @@ def test_summary_groups_and_counts(tmp_path):
     assert {"success_rate", "success_rate_lo", "danger_zone_rate", "peak_p", "peak_p_lo", "peak_p_hi",
             "clearance_m", "path_length_m", "time_to_goal_s"} <= set(summary.columns)
     assert (summary["peak_p_lo"] <= summary["peak_p"]).all() and (summary["peak_p"] <= summary["peak_p_hi"]).all()
+
+
+def test_vehicle_is_selectable_in_the_spec():
+    spec = parse_spec({"base": {"vehicle": {"name": "unicycle", "max_turn_rate": 0.3}},
+                       "axes": {"vehicle.speed": [1.0, 2.0]}})
+    assert [c.get("vehicle.speed") for c in spec.cells] == [1.0, 2.0]
+    with pytest.raises(SpecError, match="vehicle: max_turn_rate must be a positive"):
+        parse_spec({"base": {"vehicle": {"name": "unicycle", "max_turn_rate": 0.0}}})
+    with pytest.raises(SpecError, match="vehicle.name: unknown vehicle 'boat'; known: holonomic, unicycle"):
+        parse_spec({"base": {"vehicle": {"name": "boat"}}})

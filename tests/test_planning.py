@@ -144,3 +144,34 @@ def test_holonomic_vehicle_is_eq5():
     assert state.heading == pytest.approx(math.pi / 3)
     with pytest.raises(ValueError, match="speed"):
         HolonomicVehicle(speed=0.0)
+
+
+def test_unicycle_turns_at_most_its_rate_and_accelerates_within_its_limit():
+    from pipeline.vehicles import UnicycleVehicle
+
+    vehicle = UnicycleVehicle(speed=2.0, max_turn_rate=0.5, max_acceleration=1.0)
+    state = VehicleState(0.0, 0.0, 0.0, 0.0)
+    state = vehicle.step(state, math.pi / 2, 0.1)
+    assert state.heading == pytest.approx(0.05) and state.speed == pytest.approx(0.1)
+    assert (state.x, state.y) == pytest.approx((0.1 * 0.1 * math.cos(0.05), 0.1 * 0.1 * math.sin(0.05)))
+    small = vehicle.step(VehicleState(0.0, 0.0, 0.0, 2.0), 0.01, 0.1)
+    assert small.heading == pytest.approx(0.01)  # within the limit: taken at once
+    wrap = vehicle.step(VehicleState(0.0, 0.0, math.pi - 0.01, 2.0), -math.pi + 0.01, 0.1)
+    assert wrap.heading == pytest.approx(-math.pi + 0.01)  # the short way round
+    for kwargs, message in [(dict(speed=0.0), "speed"), (dict(max_turn_rate=-1.0), "max_turn_rate"),
+                            (dict(max_acceleration=0.0), "max_acceleration")]:
+        with pytest.raises(ValueError, match=message):
+            UnicycleVehicle(**kwargs)
+
+
+def test_a_slow_turning_fast_vehicle_reacts_too_late():
+    # the paper's remark, in the closed loop: same planner, the unicycle at 3 m/s that turns
+    # at 0.2 rad/s comes closer to the obstacle than the holonomic vehicle at 1 m/s
+    from pipeline import get_scenario, run_episode
+    from pipeline.vehicles import UnicycleVehicle
+
+    scenario = get_scenario("paper-case1")
+    agile = run_episode(scenario, ProbabilisticAPF(), seed=0)
+    sluggish = run_episode(scenario, ProbabilisticAPF(), seed=0, vehicle=UnicycleVehicle(speed=3.0, max_turn_rate=0.2))
+    assert sluggish.summary["vehicle"] == "unicycle"
+    assert sluggish.summary["max_p_any"] > agile.summary["max_p_any"]
