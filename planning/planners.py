@@ -11,6 +11,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from planning import potentials
+from planning.collision import collision_probability
 from planning.validation import check_positive
 
 
@@ -120,3 +121,66 @@ class ClassicAPF:
             samples = means + np.stack([l11 * z[:, 0], l21 * z[:, 0] + l22 * z[:, 1]], axis=-1)
             force = force + potentials.khatib_repulsion(position, samples, self.eta, self.influence_range).sum(axis=0)
         return Command(potentials.heading_from_force(force, heading), force, None)
+
+
+@dataclass(frozen=True)
+class RiskSampling:
+    """A risk-bounded sampling baseline (the "discretised commands" family of the paper's
+    introduction).
+
+    Each step a fan of ``candidates`` headings around the goal direction is rolled out in a
+    straight line at ``speed`` over ``horizon`` seconds; at ``horizon_points`` times along
+    each rollout the risk of the union, 1 − Π(1 − p_i) with p_i from eq. (12), is
+    evaluated, and a heading's risk is its worst one. Headings whose risk exceeds
+    ``risk_bound`` (δ) are discarded and the one closest to the goal direction is taken;
+    when none is admissible, the least risky one. Vectorised over candidates, times and
+    obstacles (one call of the probability for all of them).
+
+    Parameters
+    ----------
+    candidates : headings in the fan (spread over the full circle)
+    horizon : look-ahead [s]
+    horizon_points : evaluation times along the look-ahead
+    risk_bound : δ, the admissible risk
+    safety_radius : R_s [m]
+    speed : the speed the rollouts assume [m/s]
+    """
+
+    candidates: int = 36
+    horizon: float = 3.0
+    horizon_points: int = 6
+    risk_bound: float = 0.05
+    safety_radius: float = 5.0
+    speed: float = 1.0
+    name: str = "risk-sampling"
+
+    def __post_init__(self):
+        if int(self.candidates) != self.candidates or self.candidates < 3:
+            raise ValueError(f"candidates must be an integer >= 3, got {self.candidates!r}")
+        if int(self.horizon_points) != self.horizon_points or self.horizon_points < 1:
+            raise ValueError(f"horizon_points must be a positive integer, got {self.horizon_points!r}")
+        check_positive(self.horizon, "horizon")
+        check_positive(self.safety_radius, "safety_radius")
+        check_positive(self.speed, "speed")
+        if not 0 < self.risk_bound < 1:
+            raise ValueError(f"risk_bound must be in (0, 1), got {self.risk_bound!r}")
+
+    def command(self, position, heading, goal, means, covs, rng):
+        to_goal = np.asarray(goal, float) - np.asarray(position, float)
+        goal_heading = float(np.arctan2(to_goal[1], to_goal[0]))
+        offsets = np.linspace(-np.pi, np.pi, int(self.candidates), endpoint=False)
+        offsets = offsets[np.argsort(np.abs(offsets), kind="stable")]  # closest to the goal first
+        headings = goal_heading + offsets
+        if not len(means):
+            return Command(goal_heading, to_goal, _NO_OBSTACLES)
+        p_now, _ = potentials.relative_risk(position, means, covs, self.safety_radius)
+        times = self.horizon * np.arange(1, int(self.horizon_points) + 1) / int(self.horizon_points)
+        direction = np.stack([np.cos(headings), np.sin(headings)], axis=-1)
+        future = position + self.speed * times[None, :, None] * direction[:, None, :]  # (C, H, 2)
+        rel = means[None, None, :, :] - future[:, :, None, :]  # (C, H, N, 2)
+        p = collision_probability(rel, covs[None, None], self.safety_radius)  # (C, H, N)
+        risk = 1.0 - np.prod(1.0 - p, axis=-1).min(axis=-1)  # worst time along each rollout
+        admissible = np.flatnonzero(risk <= self.risk_bound)
+        best = int(admissible[0]) if admissible.size else int(np.argmin(risk))
+        chosen = float(headings[best])
+        return Command(chosen, np.array([np.cos(chosen), np.sin(chosen)]), p_now)

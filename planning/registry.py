@@ -5,12 +5,13 @@ from __future__ import annotations
 from functools import partial
 from types import MappingProxyType
 
-from planning.planners import ClassicAPF, ProbabilisticAPF
+from planning.planners import ClassicAPF, ProbabilisticAPF, RiskSampling
 
 PLANNERS = MappingProxyType({
     "papf": ProbabilisticAPF,
     "papf-exact": partial(ProbabilisticAPF, exact=True),
     "apf": ClassicAPF,
+    "risk-sampling": RiskSampling,
 })
 
 

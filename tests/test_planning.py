@@ -65,13 +65,17 @@ def test_heading_is_defined_at_a_local_minimum():
 
 
 def test_registry_is_read_only_and_complete():
-    assert set(PLANNERS) == {"papf", "papf-exact", "apf"}
+    assert set(PLANNERS) == {"papf", "papf-exact", "apf", "risk-sampling"}
     with pytest.raises(TypeError):
         PLANNERS["mine"] = ClassicAPF  # type: ignore[index]
-    with pytest.raises(ValueError, match="unknown planner 'nope'; known: papf, papf-exact, apf"):
+    with pytest.raises(ValueError, match="unknown planner 'nope'; known: papf, papf-exact, apf, risk-sampling"):
         make_planner("nope")
     with pytest.raises(ValueError, match="planner 'papf'"):
         make_planner("papf", gain=3)
+
+
+BAD_PARAMETER = {"papf": ("epsilon", -1.0), "papf-exact": ("eta_p", 0.0), "apf": ("influence_range", -5.0),
+                 "risk-sampling": ("horizon", 0.0)}
 
 
 @pytest.mark.parametrize("name", sorted(PLANNERS))
@@ -109,8 +113,9 @@ class TestPlannerConformance:
         assert math.isfinite(cmd.heading)
 
     def test_rejects_bad_parameters(self, name):
-        with pytest.raises(ValueError, match="epsilon"):
-            make_planner(name, epsilon=-1.0)
+        key, value = BAD_PARAMETER[name]
+        with pytest.raises(ValueError, match=key):
+            make_planner(name, **{key: value})
 
 
 def test_papf_reports_the_probabilities_it_used():
@@ -175,3 +180,21 @@ def test_a_slow_turning_fast_vehicle_reacts_too_late():
     sluggish = run_episode(scenario, ProbabilisticAPF(), seed=0, vehicle=UnicycleVehicle(speed=3.0, max_turn_rate=0.2))
     assert sluggish.summary["vehicle"] == "unicycle"
     assert sluggish.summary["max_p_any"] > agile.summary["max_p_any"]
+
+
+def test_risk_sampling_keeps_the_risk_bound_when_it_can():
+    from planning.planners import RiskSampling
+
+    planner = RiskSampling(risk_bound=0.05)
+    means, covs = np.array([[6.0, 0.0]]), np.array([np.eye(2)])
+    cmd = planner.command(np.zeros(2), 0.0, np.array([30.0, 0.0]), means, covs, np.random.default_rng(0))
+    assert abs(cmd.heading) > 0.3  # straight on is too risky
+    future = 3.0 * np.array([np.cos(cmd.heading), np.sin(cmd.heading)])
+    assert collision_probability(means - future, covs, 5.0)[0] <= 0.05
+    clear = planner.command(np.zeros(2), 0.0, np.array([30.0, 0.0]), np.array([[0.0, 20.0]]), covs,
+                            np.random.default_rng(0))
+    assert clear.heading == pytest.approx(0.0)  # nothing in the way: straight at the goal
+    for kwargs, message in [(dict(horizon=0.0), "horizon"), (dict(risk_bound=1.5), "risk_bound"),
+                            (dict(candidates=2), "candidates")]:
+        with pytest.raises(ValueError, match=message):
+            RiskSampling(**kwargs)
