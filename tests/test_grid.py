@@ -259,3 +259,27 @@ def test_vehicle_is_selectable_in_the_spec():
         parse_spec({"base": {"vehicle": {"name": "unicycle", "max_turn_rate": 0.0}}})
     with pytest.raises(SpecError, match="vehicle.name: unknown vehicle 'boat'; known: holonomic, unicycle"):
         parse_spec({"base": {"vehicle": {"name": "boat"}}})
+
+
+def test_an_existing_dask_cluster_by_address(tmp_path):
+    from dask.distributed import LocalCluster
+
+    spec = parse_spec(SMALL | {"steps": False})
+    run_grid(spec, tmp_path / "serial", progress=False)
+    spec_file = tmp_path / "spec.toml"
+    spec_file.write_text(textwrap.dedent("""
+        replicates = 3
+        seed = 5
+        [base]
+        scenario = "paper-case1"
+        run = { max_steps = 120 }
+        [axes]
+        "planner.name" = ["papf", "apf"]
+        "planner.eta_p" = [10.0, 20.0]
+    """))
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        done = subprocess.run([sys.executable, "-m", "experiments.cli", "grid", "run", str(spec_file), "--out",
+                               str(tmp_path / "cluster"), "--dask", cluster.scheduler_address, "--quiet"],
+                              capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    pd.testing.assert_frame_equal(table(tmp_path / "cluster")[0], table(tmp_path / "serial")[0])
