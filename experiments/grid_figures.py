@@ -15,11 +15,13 @@ from experiments.analysis import mean_interval  # noqa: E402
 
 
 def _axis_panels(runs):
-    """((tracker, axis), runs) for every numeric parameter that varies among the runs of
-    one tracker: one figure each, one line per planner."""
+    """((tracker, axis, other axes), runs) for every numeric parameter that varies among the
+    runs of one tracker: one figure each, one line per planner and value of the other
+    varying parameters."""
     for tracker, part in runs.groupby("tracker.name", sort=False):
-        for axis in [c for c in part.columns if "." in c and part[c].dtype.kind in "fi" and part[c].nunique() > 1]:
-            yield (tracker, axis), part
+        varying = [c for c in part.columns if "." in c and part[c].dtype.kind in "fi" and part[c].nunique() > 1]
+        for axis in varying:
+            yield (tracker, axis, [c for c in varying if c != axis]), part
 
 
 def grid_figures(runs, out: Path, *, metric="max_p_any") -> list[Path]:
@@ -34,9 +36,11 @@ def grid_figures(runs, out: Path, *, metric="max_p_any") -> list[Path]:
     ok = runs[runs["status"] == "ok"]
     files = []
     for scenario, sub in ok.groupby("scenario", sort=False):
-        for (tracker, axis), part in _axis_panels(sub):
+        for (tracker, axis, others), part in _axis_panels(sub):
             fig, ax = plt.subplots(figsize=(6, 4))
-            for planner, group in part.groupby("planner.name", sort=False):
+            for key, group in part.groupby(["planner.name", *others], sort=False):
+                key = key if isinstance(key, tuple) else (key,)
+                planner = ", ".join([str(key[0])] + [f"{o}={v:g}" for o, v in zip(others, key[1:])])
                 xs = sorted(group[axis].unique())
                 stats = [mean_interval(group.loc[group[axis] == x, metric].to_numpy(float)) for x in xs]
                 mean = np.array([s[0] for s in stats])
