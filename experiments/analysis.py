@@ -6,6 +6,8 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from pipeline.outcomes import OUTCOMES
+
 # (column in the runs table, name in the summary); rates get exact binomial intervals,
 # means a percentile bootstrap interval (scipy.stats.bootstrap, seeded).
 RATES = (("outcome", "success"), ("entered_danger_zone", "danger_zone"))
@@ -43,9 +45,9 @@ def mean_interval(values: np.ndarray, seed: int = 0) -> tuple[float, float, floa
 
 
 def summarize(runs: pd.DataFrame, by=DEFAULT_BY) -> pd.DataFrame:
-    """One row per group: runs, failed runs, and per metric its value and 95 % interval
-    (``<name>``, ``<name>_lo``, ``<name>_hi``). Runs with status "error" are counted, not
-    averaged."""
+    """One row per group: runs, failed runs, the rate of each outcome (reached, collided,
+    stuck, oscillating, timeout), and per metric its value and 95 % interval (``<name>``,
+    ``<name>_lo``, ``<name>_hi``). Runs with status "error" are counted, not averaged."""
     by = [c for c in by if c in runs.columns]
     missing = [c for c in by if c not in runs.columns]
     if missing:
@@ -58,6 +60,12 @@ def summarize(runs: pd.DataFrame, by=DEFAULT_BY) -> pd.DataFrame:
         row = dict(zip(by, key))
         row["runs"] = int(len(group))
         row["errors"] = int((group["status"] != "ok").sum())
+        if "outcome" in ok:
+            for label in OUTCOMES:
+                hits = int((ok["outcome"] == label).sum())
+                lo, hi = rate_interval(hits, len(ok))
+                row[f"{label}_rate"], row[f"{label}_rate_lo"], row[f"{label}_rate_hi"] = (
+                    hits / len(ok) if len(ok) else float("nan"), lo, hi)
         for column, name in RATES:
             if column not in ok:
                 continue

@@ -10,6 +10,7 @@ import pandas as pd
 from scipy.optimize import linear_sum_assignment
 
 from pipeline import metrics
+from pipeline.outcomes import OutcomeRules
 from pipeline.scenarios import Scenario
 from pipeline.vehicles import HolonomicVehicle, VehicleState
 from planning.collision import collision_probability
@@ -36,7 +37,7 @@ def episode_generator(seed) -> np.random.Generator:
 
 
 def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None, vehicle=None,
-                dt: float = 0.1, max_steps: int | None = None) -> Episode:
+                dt: float = 0.1, max_steps: int | None = None, outcome_rules: OutcomeRules | None = None) -> Episode:
     """Run one episode until the goal is reached (within the scenario's tolerance) or the
     step limit; return its per-step table and summary row.
 
@@ -54,6 +55,8 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
         the tracker takes measurements
     vehicle : default :class:`pipeline.vehicles.HolonomicVehicle` (eq. 5, u = 1 m/s)
     dt : sampling period T [s]
+    outcome_rules : how an episode that did not reach the goal is labelled
+        (:class:`pipeline.outcomes.OutcomeRules`); a collision with a true obstacle ends it
     """
     rng = episode_generator(seed)
     if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
@@ -77,7 +80,8 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
     reuse = getattr(planner, "safety_radius", None) == scenario.danger_radius
     first_scan = None
 
-    reached = False
+    rules = OutcomeRules() if outcome_rules is None else outcome_rules
+    reached = collided = False
     k = 0
     while True:
         position = np.array([state.x, state.y])
@@ -88,7 +92,8 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
             first_scan = k if first_scan is None else first_scan
         estimates = tracker.update(k * dt, pose, scan)
         means, covs = estimates.for_planner()
-        done = reached or k == limit
+        collided = collided or bool(np.any(np.hypot(*(truth - position).T) <= scenario.collision_radius))
+        done = reached or collided or k == limit
         cmd = None
         if not done:
             cmd = planner.command(position, state.heading, goal, means, covs, planner_rng)
@@ -105,13 +110,16 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
         reached = math.hypot(state.x - goal[0], state.y - goal[1]) <= scenario.goal_tolerance
 
     steps = log.table(k + 1)
+    goal_distance = np.hypot(steps["x"].to_numpy() - goal[0], steps["y"].to_numpy() - goal[1])
+    outcome = rules.classify(reached=reached, collided=collided, goal_distance=goal_distance,
+                             command=steps["heading_command"].to_numpy(), dt=dt)
     summary = {
         "scenario": scenario.name,
         "planner": getattr(planner, "name", type(planner).__name__),
         "tracker": getattr(tracker, "name", type(tracker).__name__),
         "vehicle": getattr(vehicle, "name", type(vehicle).__name__),
         "seed": _seed_label(seed),
-        "outcome": "reached" if reached else "timeout",
+        "outcome": outcome,
         "steps": int(k),
         "time_to_goal_s": float(k * dt) if reached else float("nan"),
         "final_distance_m": float(math.hypot(state.x - goal[0], state.y - goal[1])),

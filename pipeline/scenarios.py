@@ -41,6 +41,7 @@ class Scenario:
     """Where the vehicle starts, where it goes, and what is in the way.
 
     danger_radius : R_s of eq. (6) used for the reported probability of collision [m]
+    collision_radius : a true obstacle this close is a collision, which ends the episode [m]
     goal_tolerance : the goal counts as reached within this distance [m]
     max_steps : the episode ends with ``timeout`` after this many steps
     """
@@ -50,6 +51,7 @@ class Scenario:
     goal: tuple[float, float]
     obstacles: tuple[ObstaclePrior, ...]
     danger_radius: float = 5.0
+    collision_radius: float = 1.0
     goal_tolerance: float = 0.5
     max_steps: int = 1500
     start_heading: float | None = None
@@ -62,6 +64,7 @@ class Scenario:
                 raise ValueError(f"{label} must be a point (x, y), got shape {value.shape}")
             object.__setattr__(self, label, (float(value[0]), float(value[1])))
         check_positive(self.danger_radius, "danger_radius")
+        check_positive(self.collision_radius, "collision_radius")
         check_positive(self.goal_tolerance, "goal_tolerance")
         if int(self.max_steps) != self.max_steps or self.max_steps <= 0:
             raise ValueError(f"max_steps must be a positive integer, got {self.max_steps!r}")
@@ -110,6 +113,13 @@ SCENARIOS = MappingProxyType({
                             notes="case 1 of the paper: O1 alone"),
     "paper-case2": Scenario("paper-case2", PAPER_START, PAPER_GOAL, (O1, O2, O3),
                             notes="case 2 of the paper: O1, O2, O3 (O3's Σ corrected)"),
+    # obstacles straight across the line to the goal, symmetric about it: in front of them
+    # the attraction and the repulsions cancel, and the outer ones hold the vehicle on the
+    # line (a true local minimum of the classic APF, not a saddle that noise escapes)
+    "apf-trap": Scenario("apf-trap", (0.0, 0.0), (30.0, 0.0),
+                         tuple(ObstaclePrior((15.0, y), ((0.01, 0.0), (0.0, 0.01)), truth=(15.0, y))
+                               for y in (-3.0, 0.0, 3.0)),
+                         max_steps=900, notes="a symmetric row of obstacles across the line to the goal"),
 })
 
 

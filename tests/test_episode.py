@@ -28,7 +28,7 @@ def test_printed_o3_covariance_is_rejected():
 
 
 def test_unknown_scenario_lists_the_known_ones():
-    with pytest.raises(ValueError, match="known: paper-case1, paper-case2"):
+    with pytest.raises(ValueError, match="known: apf-trap, paper-case1, paper-case2"):
         get_scenario("case3")
 
 
@@ -86,3 +86,33 @@ def test_paper_claims_reproduced():
         assert apf["max_p_any_min"] >= 0.25
         assert papf["max_p_any_max"] < 0.5 * apf["max_p_any_median"]
         assert papf["heading_variation_rad"] < apf["heading_variation_rad"] / 5  # smooth vs fluctuating
+
+
+def test_outcome_labels():
+    from pipeline.outcomes import OutcomeRules
+    from planning.planners import RiskSampling
+
+    trap = get_scenario("apf-trap")
+    assert run_episode(trap, ProbabilisticAPF(), seed=0).summary["outcome"] == "stuck"  # the local minimum
+    assert run_episode(trap, RiskSampling(), seed=0).summary["outcome"] == "reached"
+    wall = Scenario("wall", (0.0, 0.0), (30.0, 0.0),
+                    (ObstaclePrior((5.0, 0.0), ((1.0, 0.0), (0.0, 1.0)), truth=(5.0, 0.0)),))
+    from planning.planners import Command
+
+    class Blind:  # ignores every obstacle
+        name = "blind"
+
+        def command(self, position, heading, goal, means, covs, rng):
+            return Command(0.0, np.array([1.0, 0.0]))
+
+    collided = run_episode(wall, Blind(), seed=0)
+    assert collided.summary["outcome"] == "collided" and collided.summary["steps"] == 40  # ends at 1 m
+
+    rules = OutcomeRules(window_s=1.0)
+    flipping = np.tile([0.0, 1.0], 30)
+    assert rules.classify(reached=False, collided=False, goal_distance=np.linspace(30, 10, 60),
+                          command=flipping, dt=0.1) == "oscillating"
+    assert rules.classify(reached=False, collided=False, goal_distance=np.linspace(30, 10, 60),
+                          command=np.zeros(60), dt=0.1) == "timeout"
+    with pytest.raises(ValueError, match="window_s"):
+        OutcomeRules(window_s=0.0)
