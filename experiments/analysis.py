@@ -105,3 +105,35 @@ def paired_difference(runs: pd.DataFrame, a: str, b: str, metric: str = "max_p_a
         rows.append({"scenario": scenario, "metric": metric, "a": a, "b": b, "pairs": int(len(diff)),
                      "mean_difference": mean, "lo": lo, "hi": hi})
     return pd.DataFrame(rows)
+
+
+def calibration_table(steps: pd.DataFrame, danger_radius: float = 5.0, bins: int = 10, by_run=None) -> pd.DataFrame:
+    """Reliability of the predicted probability of collision (the check the paper could not
+    make): per bin of predicted p_i (one per obstacle and step, from the estimates the
+    planner saw), the mean prediction and the observed frequency with which that obstacle's
+    true position was inside the danger zone, with an exact binomial interval.
+
+    Steps of one run are strongly correlated (the truth is one draw per run), so the
+    interval counts each (run, obstacle) once per bin: ``runs`` is that number and the
+    frequency is the mean over them of the per-run frequencies.
+    """
+    n = sum(1 for c in steps.columns if c.startswith("truth_x_"))
+    frames = []
+    for i in range(1, n + 1):
+        if f"p_{i}" not in steps:
+            continue
+        d = np.hypot(steps["x"] - steps[f"truth_x_{i}"], steps["y"] - steps[f"truth_y_{i}"])
+        frames.append(pd.DataFrame({"run_id": steps["run_id"], "obstacle": i, "p": steps[f"p_{i}"],
+                                    "inside": (d <= danger_radius).astype(float)}))
+    table = pd.concat(frames, ignore_index=True).dropna(subset=["p"])
+    edges = np.linspace(0.0, 1.0, bins + 1)
+    table["bin"] = np.clip(np.digitize(table["p"], edges) - 1, 0, bins - 1)
+    per_run = table.groupby(["bin", "run_id", "obstacle"]).agg(p=("p", "mean"), inside=("inside", "mean")).reset_index()
+    rows = []
+    for b, group in per_run.groupby("bin"):
+        k = len(group)
+        hits = float(group["inside"].sum())
+        lo, hi = rate_interval(int(round(hits)), k)
+        rows.append({"bin_lo": edges[b], "bin_hi": edges[b + 1], "runs": k, "predicted": float(group["p"].mean()),
+                     "observed": hits / k, "observed_lo": lo, "observed_hi": hi})
+    return pd.DataFrame(rows)

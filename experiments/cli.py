@@ -150,8 +150,8 @@ def _grid_plot(args) -> int:
     from experiments.grid_figures import grid_figures
     from experiments.runner import load_results
 
-    runs, _ = load_results(args.dir)
-    files = grid_figures(runs, Path(args.dir) / "figures", metric=args.metric)
+    runs, steps = load_results(args.dir)
+    files = grid_figures(runs, Path(args.dir) / "figures", metric=args.metric, steps=steps)
     print(f"wrote {len(files)} figures to {Path(args.dir) / 'figures'}")
     return 0
 

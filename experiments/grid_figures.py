@@ -24,7 +24,31 @@ def _axis_panels(runs):
             yield (tracker, axis, [c for c in varying if c != axis]), part
 
 
-def grid_figures(runs, out: Path, *, metric="max_p_any") -> list[Path]:
+def reliability_diagram(steps, runs, out: Path, danger_radius=5.0) -> list[Path]:
+    """Predicted probability of collision against the observed frequency, per tracker."""
+    from experiments.analysis import calibration_table
+
+    files = []
+    trackers = runs.set_index("run_id")["tracker.name"]
+    for tracker, ids in trackers.groupby(trackers):
+        part = steps[steps["run_id"].isin(set(ids.index))]
+        table = calibration_table(part, danger_radius)
+        fig, ax = plt.subplots(figsize=(4.8, 4.6))
+        ax.plot([0, 1], [0, 1], "k:", lw=1, label="perfect calibration")
+        err = np.array([table["observed"] - table["observed_lo"], table["observed_hi"] - table["observed"]])
+        ax.errorbar(table["predicted"], table["observed"], yerr=err, fmt="o-", capsize=3, label="observed (95 % CI)")
+        ax.set(xlim=(0, 1), ylim=(0, 1), xlabel="predicted p_i", ylabel="frequency of the true obstacle in the danger zone",
+               title=f"reliability, tracker {tracker}")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        path = out / f"reliability_{tracker}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        files.append(path)
+    return files
+
+
+def grid_figures(runs, out: Path, *, metric="max_p_any", steps=None) -> list[Path]:
     """Per scenario: one PNG per tracker and numeric parameter that varies (the metric
     against it, one line per planner, 95 % intervals), and a bar chart of the metric by
     planner and tracker; returns the paths."""
@@ -71,4 +95,6 @@ def grid_figures(runs, out: Path, *, metric="max_p_any") -> list[Path]:
         fig.savefig(path, dpi=110)
         plt.close(fig)
         files.append(path)
+    if steps is not None and len(steps):
+        files += reliability_diagram(steps, ok, out)
     return files

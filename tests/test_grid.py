@@ -284,3 +284,20 @@ def test_an_existing_dask_cluster_by_address(tmp_path):
                               capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     pd.testing.assert_frame_equal(table(tmp_path / "cluster")[0], table(tmp_path / "serial")[0])
+
+
+@pytest.mark.statistical
+def test_oracle_predictions_are_calibrated(tmp_path):
+    # with the oracle the planner's p_i is the probability under the very prior the truth
+    # is drawn from, so the observed frequency must agree within its interval
+    from experiments.analysis import calibration_table
+
+    spec = parse_spec({"replicates": 150, "seed": 3, "steps": True, "base": {"scenario": "paper-case2"},
+                       "axes": {"planner.name": ["papf"]}})
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        run_grid(spec, tmp_path, executor=pool, progress=False)
+    _, steps = load_results(tmp_path)
+    table = calibration_table(steps)
+    checked = table[table["runs"] >= 50]
+    assert len(checked) >= 2
+    assert ((checked["observed_lo"] <= checked["predicted"]) & (checked["predicted"] <= checked["observed_hi"])).all(), table
