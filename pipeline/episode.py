@@ -13,6 +13,7 @@ from pipeline import metrics
 from pipeline.outcomes import OutcomeRules
 from pipeline.scenarios import Scenario
 from pipeline.vehicles import HolonomicVehicle, VehicleState
+from pipeline.world import World
 from planning.collision import collision_probability
 from tracking.oracle import OracleTracker
 from tracking.sensors import RangeBearingSensor
@@ -70,7 +71,8 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
     vehicle = HolonomicVehicle() if vehicle is None else vehicle
     limit = scenario.max_steps if max_steps is None else int(max_steps)
 
-    truth = scenario.draw_truth(world_rng)
+    world = World(scenario, world_rng)
+    truth = world.positions
     tracker.reset(scenario, tracker_rng)
     goal = np.asarray(scenario.goal, float)
     n = len(scenario.obstacles)
@@ -78,6 +80,7 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
     log = _Log(size, n)
     state = VehicleState(*scenario.start, scenario.heading0, getattr(vehicle, "speed", 1.0))
     reuse = getattr(planner, "safety_radius", None) == scenario.danger_radius
+    uses_velocity = bool(getattr(planner, "uses_velocity", False))
     first_scan = None
 
     rules = OutcomeRules() if outcome_rules is None else outcome_rules
@@ -96,7 +99,12 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
         done = reached or collided or k == limit
         cmd = None
         if not done:
-            cmd = planner.command(position, state.heading, goal, means, covs, planner_rng)
+            if uses_velocity:
+                velocities, velocity_covs, cross_covs = estimates.velocities_for_planner()
+                cmd = planner.command(position, state.heading, goal, means, covs, planner_rng, velocities=velocities,
+                                      velocity_covs=velocity_covs, cross_covs=cross_covs)
+            else:
+                cmd = planner.command(position, state.heading, goal, means, covs, planner_rng)
         if (cmd is not None and reuse and cmd.probabilities is not None
                 and len(cmd.probabilities) == len(means)):
             p = cmd.probabilities
@@ -106,6 +114,8 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
         if done:
             break
         state = vehicle.step(state, cmd.heading, dt)
+        world.advance(dt)
+        truth = world.positions
         k += 1
         reached = math.hypot(state.x - goal[0], state.y - goal[1]) <= scenario.goal_tolerance
 

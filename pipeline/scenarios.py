@@ -7,7 +7,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from planning.validation import check_covariance, check_positive, check_vectors
+from planning.validation import check_covariance, check_positive, check_semidefinite, check_vectors
 
 
 @dataclass(frozen=True)
@@ -16,11 +16,19 @@ class ObstaclePrior:
 
     truth : its true position, if fixed; otherwise each episode draws it from the belief
         (so the belief is the prior and the world one draw from it)
+    velocity : mean velocity [m/s]; the obstacle moves with constant velocity
+    velocity_cov : covariance of the velocity [m²/s²], positive semi-definite; the true
+        velocity is drawn from N(velocity, velocity_cov) (None: exactly ``velocity``)
+    acceleration_noise : standard deviation of a white random acceleration of the truth
+        [m/s²] (0: exactly constant velocity)
     """
 
     mean: tuple[float, float]
     cov: tuple[tuple[float, float], tuple[float, float]]
     truth: tuple[float, float] | None = None
+    velocity: tuple[float, float] = (0.0, 0.0)
+    velocity_cov: tuple[tuple[float, float], tuple[float, float]] | None = None
+    acceleration_noise: float = 0.0
 
     def __post_init__(self):
         mean = check_vectors(self.mean, "obstacle mean")
@@ -34,6 +42,19 @@ class ObstaclePrior:
             if truth.shape != (2,):
                 raise ValueError(f"obstacle truth must be a point (x, y), got shape {truth.shape}")
             object.__setattr__(self, "truth", (float(truth[0]), float(truth[1])))
+        velocity = check_vectors(self.velocity, "obstacle velocity")
+        if velocity.shape != (2,):
+            raise ValueError(f"obstacle velocity must be (vx, vy), got shape {velocity.shape}")
+        object.__setattr__(self, "velocity", (float(velocity[0]), float(velocity[1])))
+        if self.velocity_cov is not None:
+            vcov = check_semidefinite(self.velocity_cov, "obstacle velocity_cov")
+            object.__setattr__(self, "velocity_cov", tuple(tuple(float(v) for v in row) for row in vcov))
+        if not (np.isfinite(self.acceleration_noise) and self.acceleration_noise >= 0):
+            raise ValueError(f"obstacle acceleration_noise must be >= 0, got {self.acceleration_noise!r}")
+
+    @property
+    def moving(self) -> bool:
+        return self.velocity != (0.0, 0.0) or self.velocity_cov is not None or self.acceleration_noise > 0
 
 
 @dataclass(frozen=True)
@@ -121,6 +142,27 @@ SCENARIOS = MappingProxyType({
                                for y in (-3.0, 0.0, 3.0)),
                          max_steps=900, notes="a symmetric row of obstacles across the line to the goal"),
 })
+
+
+def _moving(mean, velocity, cov=((0.5, 0.0), (0.0, 0.5)), velocity_cov=((0.02, 0.0), (0.0, 0.02))):
+    return ObstaclePrior(mean, cov, velocity=velocity, velocity_cov=velocity_cov)
+
+
+# Moving obstacles: the vehicle goes from (0, 0) to (40, 0) at 1 m/s and would meet each
+# obstacle around x = 16–26 m if neither gave way.
+_EAST = dict(start=(0.0, 0.0), goal=(40.0, 0.0), max_steps=900)
+MOVING_SCENARIOS = {
+    "crossing": Scenario("crossing", obstacles=(_moving((20.0, -20.0), (0.0, 1.0)),), **_EAST,
+                         notes="an obstacle crossing the path from the right at 1 m/s"),
+    "head-on": Scenario("head-on", obstacles=(_moving((40.0, 0.5), (-1.0, 0.0)),), **_EAST,
+                        notes="an obstacle coming straight at the vehicle at 1 m/s"),
+    "overtaking": Scenario("overtaking", obstacles=(_moving((8.0, 0.3), (0.5, 0.0)),), **_EAST,
+                           notes="a slower obstacle ahead, going the same way at 0.5 m/s"),
+    "mixed": Scenario("mixed", obstacles=(ObstaclePrior((12.0, 3.0), ((2.0, 0.5), (0.5, 1.5))),
+                                          _moving((26.0, 26.0), (0.0, -1.0))), **_EAST,
+                      notes="a static obstacle, then one crossing from the left"),
+}
+SCENARIOS = MappingProxyType(dict(SCENARIOS) | MOVING_SCENARIOS)
 
 
 def get_scenario(name: str) -> Scenario:

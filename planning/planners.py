@@ -11,7 +11,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from planning import potentials
-from planning.collision import collision_probability
+from planning.collision import collision_probability, collision_probability_gradient
 from planning.validation import check_positive
 
 
@@ -184,3 +184,69 @@ class RiskSampling:
         best = int(admissible[0]) if admissible.size else int(np.argmin(risk))
         chosen = float(headings[best])
         return Command(chosen, np.array([np.cos(chosen), np.sin(chosen)]), p_now)
+
+
+@dataclass(frozen=True)
+class VelocityAwarePAPF:
+    """The PAPF with velocity in the probability model (the paper's proposed next step).
+
+    Each obstacle's position relative to the vehicle is predicted over the next ``horizon``
+    seconds: the relative mean moves with the relative velocity (the obstacle's estimate
+    minus the vehicle's current velocity, ``speed`` along its heading) and the covariance
+    grows with the velocity uncertainty, Σ(τ) = Σ_pp + τ(Σ_pv + Σ_vp) + τ² Σ_vv (the
+    position block of F(τ) P F(τ)ᵀ for constant velocity). The risk of an obstacle is that
+    of the most dangerous time τ* among ``horizon_points`` + 1 times from now: acting on the
+    worst predicted encounter, not the present one, is what lets the vehicle give way
+    before a crossing obstacle arrives. The repulsion is the exact one of eq. (13) at τ*,
+    −η_p/(1 − p(τ*)) ∇_p p(τ*) (a shift of the vehicle's position shifts every predicted
+    relative position alike). With zero velocities it is ``papf-exact``.
+
+    Parameters
+    ----------
+    epsilon, eta_p, safety_radius : as for :class:`ProbabilisticAPF`
+    horizon : look-ahead [s]
+    horizon_points : predicted times after now
+    speed : the vehicle's speed for the prediction [m/s]
+    """
+
+    epsilon: float = 0.2
+    eta_p: float = 20.0
+    safety_radius: float = 5.0
+    horizon: float = 5.0
+    horizon_points: int = 10
+    speed: float = 1.0
+    name: str = "papf-velocity"
+    uses_velocity = True
+
+    def __post_init__(self):
+        check_positive(self.epsilon, "epsilon")
+        check_positive(self.eta_p, "eta_p")
+        check_positive(self.safety_radius, "safety_radius")
+        check_positive(self.horizon, "horizon")
+        check_positive(self.speed, "speed")
+        if int(self.horizon_points) != self.horizon_points or self.horizon_points < 1:
+            raise ValueError(f"horizon_points must be a positive integer, got {self.horizon_points!r}")
+
+    def command(self, position, heading, goal, means, covs, rng, velocities=None, velocity_covs=None,
+                cross_covs=None):
+        force = self.epsilon * (goal - position)
+        n = len(means)
+        if not n:
+            return Command(potentials.heading_from_force(force, heading), force, _NO_OBSTACLES)
+        velocities = np.zeros((n, 2)) if velocities is None else np.asarray(velocities, float)
+        velocity_covs = np.zeros((n, 2, 2)) if velocity_covs is None else np.asarray(velocity_covs, float)
+        cross_covs = np.zeros((n, 2, 2)) if cross_covs is None else np.asarray(cross_covs, float)
+        tau = self.horizon * np.arange(int(self.horizon_points) + 1) / int(self.horizon_points)  # (K,)
+        own = self.speed * np.array([np.cos(heading), np.sin(heading)])
+        rel = (means - position)[:, None, :] + (velocities - own)[:, None, :] * tau[None, :, None]  # (N, K, 2)
+        sym = cross_covs + np.swapaxes(cross_covs, -1, -2)
+        cov_t = (covs[:, None] + tau[None, :, None, None] * sym[:, None]
+                 + (tau**2)[None, :, None, None] * velocity_covs[:, None])  # (N, K, 2, 2)
+        p = collision_probability(rel, cov_t, self.safety_radius)  # (N, K)
+        worst = np.argmax(p, axis=1)
+        rows = np.arange(n)
+        rel_w, cov_w = np.ascontiguousarray(rel[rows, worst]), np.ascontiguousarray(cov_t[rows, worst])
+        p_w, grad = collision_probability_gradient(rel_w, cov_w, self.safety_radius, with_probability=True)
+        q_w = potentials.complement(rel_w, cov_w, self.safety_radius, p_w)
+        force = force + potentials.exact_repulsion(grad, q_w, self.eta_p).sum(axis=0)
+        return Command(potentials.heading_from_force(force, heading), force, p[:, 0].copy())

@@ -5,13 +5,14 @@ from __future__ import annotations
 from functools import partial
 from types import MappingProxyType
 
-from planning.planners import ClassicAPF, ProbabilisticAPF, RiskSampling
+from planning.planners import ClassicAPF, ProbabilisticAPF, RiskSampling, VelocityAwarePAPF
 
 PLANNERS = MappingProxyType({
     "papf": ProbabilisticAPF,
     "papf-exact": partial(ProbabilisticAPF, exact=True),
     "apf": ClassicAPF,
     "risk-sampling": RiskSampling,
+    "papf-velocity": VelocityAwarePAPF,
 })
 
 

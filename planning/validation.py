@@ -113,6 +113,20 @@ def check_covariance(value, name: str) -> np.ndarray:
     return array
 
 
+def check_semidefinite(value, name: str) -> np.ndarray:
+    """A finite, symmetric, positive semi-definite (2, 2) matrix (zero allowed)."""
+    array = as_float_array(value, name)
+    if array.shape != (2, 2):
+        raise ValueError(f"{name} must have shape (2, 2), got {array.shape}")
+    check_finite(array, name)
+    scale = max(abs(array[0, 0]), abs(array[1, 1]))
+    if abs(array[0, 1] - array[1, 0]) > SYMMETRY_RTOL * scale:
+        raise ValueError(f"{name} is not symmetric: Σ[0,1] != Σ[1,0]")
+    if np.linalg.eigvalsh(array).min() < -1e-12 * max(scale, 1e-300):
+        raise ValueError(f"{name} is not positive semi-definite")
+    return array
+
+
 def check_radius(value, name: str) -> np.ndarray:
     """Finite positive radii (a scalar or an array)."""
     array = as_float_array(value, name)

@@ -28,7 +28,7 @@ def test_printed_o3_covariance_is_rejected():
 
 
 def test_unknown_scenario_lists_the_known_ones():
-    with pytest.raises(ValueError, match="known: apf-trap, paper-case1, paper-case2"):
+    with pytest.raises(ValueError, match="known: apf-trap, crossing, head-on, mixed, overtaking, paper-case1, paper-case2"):
         get_scenario("case3")
 
 

@@ -81,7 +81,7 @@ def test_subgrids_leave_out_combinations():
     ({"axes": {"sensor.sigma_range": [0.5, -1.0]}}, "sensor: sensor sigma_range must be a positive"),
     ({"axes": {"planner.eta_p": []}}, "must be a non-empty list"),
     ({"axes": {"colour": [1]}}, "unknown axis 'colour'"),
-    ({"axes": {"scenario": ["paper-case3"]}}, "scenario: unknown scenario 'paper-case3'; known: apf-trap, paper-case1"),
+    ({"axes": {"scenario": ["paper-case3"]}}, "scenario: unknown scenario 'paper-case3'; known: apf-trap, crossing"),
     ({"replicates": 0}, "replicates must be a positive integer"),
     ({"base": {"run": {"max_steps": -5}}}, "run.max_steps must be a positive integer"),
 ])

@@ -306,3 +306,58 @@ def test_repaired_covariances_are_counted(monkeypatch):
     tracker.reset(_scenario((10.0, 0.0)), np.random.default_rng(0))
     tracker.update(0.0, POSE, scan_of(range_bearing(np.array([[10.0, 0.0]]), POSE)))
     assert tracker.diagnostics()["repaired_covariances"] == 1
+
+
+def test_moving_obstacles_move_and_are_tracked_with_velocity():
+    from pipeline.scenarios import MOVING_SCENARIOS
+
+    assert set(MOVING_SCENARIOS) == {"crossing", "head-on", "overtaking", "mixed"}
+    scenario = get_scenario("crossing")
+    episode = run_episode(scenario, ProbabilisticAPF(), seed=2, tracker=make_tracker("ekf", model="constant-velocity"),
+                          max_steps=200)
+    steps = episode.steps
+    assert steps["truth_y_1"].iloc[100] - steps["truth_y_1"].iloc[0] == pytest.approx(10.0, abs=4.0)  # 1 ± 0.14 m/s
+    assert steps["truth_x_1"].iloc[100] == pytest.approx(steps["truth_x_1"].iloc[0], abs=1.0)
+    tracker = make_tracker("ekf", model="constant-velocity")
+    tracker.reset(scenario, np.random.default_rng(0))
+    est = tracker.estimates()
+    assert est.velocities[0] == pytest.approx([0.0, 1.0]) and est.velocity_covs.shape == (1, 2, 2)
+    last = episode.steps.iloc[-1]
+    assert math.hypot(last["est_x_1"] - last["truth_x_1"], last["est_y_1"] - last["truth_y_1"]) < 1.0
+
+
+def test_oracle_carries_the_prior_forward():
+    tracker = make_tracker("oracle")
+    scenario = get_scenario("head-on")
+    tracker.reset(scenario, np.random.default_rng(0))
+    est = tracker.update(10.0, np.zeros(3), None)
+    assert est.means[0] == pytest.approx([30.0, 0.5])
+    assert est.covs[0] == pytest.approx(np.eye(2) * (0.5 + 100 * 0.02))
+    assert est.velocities[0] == pytest.approx([-1.0, 0.0]) and est.cross_covs[0] == pytest.approx(np.eye(2) * 0.2)
+
+
+def test_velocity_covariance_must_be_positive_semidefinite():
+    with pytest.raises(ValueError, match="velocity_cov is not positive semi-definite"):
+        ObstaclePrior((0.0, 0.0), ((1.0, 0.0), (0.0, 1.0)), velocity=(1.0, 0.0), velocity_cov=((1.0, 2.0), (2.0, 1.0)))
+    with pytest.raises(ValueError, match="velocity_cov is not symmetric"):
+        ObstaclePrior((0.0, 0.0), ((1.0, 0.0), (0.0, 1.0)), velocity_cov=((1.0, 0.5), (0.0, 1.0)))
+    with pytest.raises(ValueError, match="acceleration_noise"):
+        ObstaclePrior((0.0, 0.0), ((1.0, 0.0), (0.0, 1.0)), acceleration_noise=-1.0)
+    ObstaclePrior((0.0, 0.0), ((1.0, 0.0), (0.0, 1.0)), velocity_cov=((0.0, 0.0), (0.0, 0.0)))  # zero is allowed
+    with pytest.raises(ValueError, match="unknown model 'jerk'"):
+        make_tracker("ekf", model="jerk")
+
+
+def test_velocity_aware_planner_gives_way_earlier_to_a_crossing_obstacle():
+    from planning.planners import VelocityAwarePAPF
+
+    # an obstacle 12 m ahead-right, coming across at 1 m/s: now it is far (p ≈ 0), but in
+    # a few seconds it will be on the path; only the velocity-aware planner turns already
+    means, covs = np.array([[12.0, -8.0]]), np.array([np.eye(2) * 0.5])
+    args = (np.zeros(2), 0.0, np.array([40.0, 0.0]), means, covs, np.random.default_rng(0))
+    static = ProbabilisticAPF().command(*args)
+    moving = VelocityAwarePAPF(horizon=10.0).command(*args, velocities=np.array([[0.0, 1.0]]),
+                                                     velocity_covs=np.zeros((1, 2, 2)), cross_covs=np.zeros((1, 2, 2)))
+    assert abs(static.heading) < 0.05
+    assert abs(moving.heading) > abs(static.heading) + 0.05
+    assert moving.probabilities[0] == pytest.approx(static.probabilities[0])  # the present risk, for the table

@@ -20,6 +20,9 @@ class EstimateSet:
     labels : (n,) index of the true obstacle a track follows (the origin of the last
         detection it took), −1 for clutter or unknown; from the simulation's ground truth,
         for evaluation only
+    velocities, velocity_covs, cross_covs : (n, 2), (n, 2, 2), (n, 2, 2) the velocity
+        estimate, its covariance and the position–velocity cross-covariance: with the
+        position blocks, the full state covariance (zero for a static model)
     """
 
     track_ids: np.ndarray
@@ -28,16 +31,24 @@ class EstimateSet:
     confirmed: np.ndarray
     last_update: np.ndarray
     labels: np.ndarray | None = None
+    velocities: np.ndarray | None = None
+    velocity_covs: np.ndarray | None = None
+    cross_covs: np.ndarray | None = None
 
     def __post_init__(self):
+        n = len(self.track_ids)
         if self.labels is None:
-            object.__setattr__(self, "labels", np.full(len(self.track_ids), -1, int))
+            object.__setattr__(self, "labels", np.full(n, -1, int))
+        for name, shape in (("velocities", (n, 2)), ("velocity_covs", (n, 2, 2)), ("cross_covs", (n, 2, 2))):
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, np.zeros(shape))
 
     def __len__(self) -> int:
         return int(self.track_ids.shape[0])
 
     @staticmethod
-    def from_arrays(means, covs, *, track_ids=None, confirmed=None, last_update=None, labels=None) -> "EstimateSet":
+    def from_arrays(means, covs, *, track_ids=None, confirmed=None, last_update=None, labels=None,
+                    velocities=None, velocity_covs=None, cross_covs=None) -> "EstimateSet":
         means = np.asarray(means, float).reshape(-1, 2)
         covs = np.asarray(covs, float).reshape(-1, 2, 2)
         n = means.shape[0]
@@ -48,6 +59,7 @@ class EstimateSet:
             np.ones(n, bool) if confirmed is None else np.asarray(confirmed, bool),
             np.zeros(n) if last_update is None else np.asarray(last_update, float),
             None if labels is None else np.asarray(labels, int),
+            velocities, velocity_covs, cross_covs,
         )
 
     @cached_property
@@ -55,6 +67,11 @@ class EstimateSet:
         if self.confirmed.all():
             return self.means, self.covs
         return self.means[self.confirmed], self.covs[self.confirmed]
+
+    def velocities_for_planner(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Velocities, velocity covariances and cross-covariances of the confirmed tracks."""
+        c = self.confirmed
+        return self.velocities[c], self.velocity_covs[c], self.cross_covs[c]
 
     def for_planner(self) -> tuple[np.ndarray, np.ndarray]:
         """Means and covariances of the confirmed tracks."""

@@ -67,3 +67,6 @@ class ConstantVelocityModel:
         P[2:, 2:] = (np.eye(2) * self.initial_speed_sigma**2 if velocity_cov is None
                      else np.asarray(velocity_cov, float))
         return x, P
+
+
+MODELS = {"static": StaticModel, "constant-velocity": ConstantVelocityModel}

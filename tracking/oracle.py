@@ -17,11 +17,29 @@ class OracleTracker:
     needs_measurements = False
 
     def reset(self, scenario, rng: np.random.Generator) -> None:
-        n = len(scenario.obstacles)
-        self._estimates = EstimateSet.from_arrays(scenario.means, scenario.covs, labels=np.arange(n))
+        obstacles = scenario.obstacles
+        n = len(obstacles)
+        self._moving = any(o.moving for o in obstacles)
+        self._velocity = np.array([o.velocity for o in obstacles], float).reshape(n, 2)
+        self._velocity_cov = np.array([o.velocity_cov if o.velocity_cov is not None else np.zeros((2, 2))
+                                       for o in obstacles], float).reshape(n, 2, 2)
+        self._accel = np.array([o.acceleration_noise for o in obstacles], float).reshape(n)
+        self._means, self._covs = scenario.means, scenario.covs
+        self._estimates = EstimateSet.from_arrays(self._means, self._covs, labels=np.arange(n),
+                                                  velocities=self._velocity, velocity_covs=self._velocity_cov)
 
     def update(self, time, sensor_pose, scan) -> EstimateSet:
-        return self._estimates
+        if not self._moving:
+            return self._estimates
+        # the prior carried forward by the constant-velocity model: μ + v̄ t, Σ + t² Σ_v,
+        # and the random acceleration's σ_a² t³/3 per axis
+        t = float(time)
+        accel = (self._accel**2 * t**3 / 3.0)[:, None, None] * np.eye(2)
+        covs = self._covs + t * t * self._velocity_cov + accel
+        return EstimateSet.from_arrays(self._means + self._velocity * t, covs, labels=np.arange(len(covs)),
+                                       velocities=self._velocity,
+                                       velocity_covs=self._velocity_cov + (self._accel**2 * t)[:, None, None] * np.eye(2),
+                                       cross_covs=t * self._velocity_cov + (self._accel**2 * t * t / 2)[:, None, None] * np.eye(2))
 
     def diagnostics(self) -> dict:
         return {"dropped_measurements": 0, "repaired_covariances": 0, "reset_tracks": 0, "nis_mean": float("nan")}

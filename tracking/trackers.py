@@ -18,7 +18,7 @@ from tracking.association import GNNAssociator
 from tracking.estimates import EstimateSet
 from tracking.filters import FILTERS
 from tracking.measurements import MIN_RANGE, converted_covariance, polar_to_cartesian
-from tracking.models import StaticModel
+from tracking.models import MODELS, StaticModel
 
 
 @runtime_checkable
@@ -84,6 +84,10 @@ class KalmanTracker:
     nis_reset_probability: float = 0.999
 
     def __post_init__(self):
+        if isinstance(self.model, str):  # by name, as a grid spec gives it
+            if self.model not in MODELS:
+                raise ValueError(f"unknown model {self.model!r}; known: {', '.join(MODELS)}")
+            self.model = MODELS[self.model]()
         if self.filter not in FILTERS:
             raise ValueError(f"unknown filter {self.filter!r}; known: {', '.join(FILTERS)}")
         if self.start not in ("prior", "measurement"):
@@ -114,7 +118,10 @@ class KalmanTracker:
         self.nis: list[float] = []
         if self.start == "prior":
             for label, obstacle in enumerate(scenario.obstacles):
-                x0, P0 = self.model.initial(obstacle.mean, obstacle.cov)
+                if self.model.dim == 4:
+                    x0, P0 = self.model.initial(obstacle.mean, obstacle.cov, obstacle.velocity, obstacle.velocity_cov)
+                else:
+                    x0, P0 = self.model.initial(obstacle.mean, obstacle.cov)
                 self._spawn(x0, P0, confirmed=True, label=label, time=0.0)
 
     def _spawn(self, x0, P0, *, confirmed, label, time):
@@ -148,7 +155,9 @@ class KalmanTracker:
         # major axis. A broad prior waiting at the edge of coverage would otherwise gather
         # clutter (densest there) while its obstacle is still out of range, and a static
         # track never recovers from such an update.
-        margins = 3.0 * np.sqrt(np.linalg.eigvalsh(covs)[:, -1]) if len(covs) else np.zeros(0)
+        # (capped at 15 % of the range: a track whose uncertainty grows, as a moving
+        # obstacle's does while unseen, must still come into view)
+        margins = np.minimum(3.0 * np.sqrt(np.linalg.eigvalsh(covs)[:, -1]), 0.15 * scan.max_range) if len(covs) else np.zeros(0)
         in_view = scan.in_view(means, margins) if len(means) else np.zeros(0, bool)
         pairs, missed, unused = self.associator.associate(means, covs, z, scan.R, pose, eligible=in_view)
         for ti, di in pairs:
@@ -208,13 +217,19 @@ class KalmanTracker:
 
     def estimates(self) -> EstimateSet:
         tracks = self._tracks
+        means = [t.filter.mean for t in tracks]
+        covs = [t.filter.cov for t in tracks]
+        velocity = self.model.dim == 4
         return EstimateSet(
             np.array([t.track_id for t in tracks], int),
-            np.array([t.filter.mean[:2] for t in tracks], float).reshape(-1, 2),
-            np.array([t.filter.cov[:2, :2] for t in tracks], float).reshape(-1, 2, 2),
+            np.array([m[:2] for m in means], float).reshape(-1, 2),
+            np.array([c[:2, :2] for c in covs], float).reshape(-1, 2, 2),
             np.array([t.confirmed for t in tracks], bool),
             np.array([t.last_update for t in tracks], float),
             labels=np.array([t.label for t in tracks], int),
+            velocities=np.array([m[2:4] for m in means], float).reshape(-1, 2) if velocity else None,
+            velocity_covs=np.array([c[2:4, 2:4] for c in covs], float).reshape(-1, 2, 2) if velocity else None,
+            cross_covs=np.array([c[:2, 2:4] for c in covs], float).reshape(-1, 2, 2) if velocity else None,
         )
 
     def diagnostics(self) -> dict:
