@@ -60,16 +60,13 @@ def summarize(runs: pd.DataFrame, by=DEFAULT_BY) -> pd.DataFrame:
         row = dict(zip(by, key))
         row["runs"] = int(len(group))
         row["errors"] = int((group["status"] != "ok").sum())
+        rates = []  # (name, boolean series)
         if "outcome" in ok:
-            for label in OUTCOMES:
-                hits = int((ok["outcome"] == label).sum())
-                lo, hi = rate_interval(hits, len(ok))
-                row[f"{label}_rate"], row[f"{label}_rate_lo"], row[f"{label}_rate_hi"] = (
-                    hits / len(ok) if len(ok) else float("nan"), lo, hi)
-        for column, name in RATES:
-            if column not in ok:
-                continue
-            hits = int((ok[column] == "reached").sum()) if column == "outcome" else int(ok[column].astype(bool).sum())
+            rates += [(label, ok["outcome"] == label) for label in OUTCOMES]
+        rates += [(name, ok[column] == "reached" if column == "outcome" else ok[column].astype(bool))
+                  for column, name in RATES if column in ok]
+        for name, flags in rates:
+            hits = int(flags.sum())
             lo, hi = rate_interval(hits, len(ok))
             row[f"{name}_rate"], row[f"{name}_rate_lo"], row[f"{name}_rate_hi"] = (
                 hits / len(ok) if len(ok) else float("nan"), lo, hi)
