@@ -16,14 +16,19 @@ PLANNERS = MappingProxyType({
 })
 
 
-def make_planner(name: str, **params):
-    """The registered planner ``name`` built with ``params``; unknown names and keyword
-    arguments are a ValueError that lists the valid ones."""
+def build(kind: str, registry, name: str, params: dict):
+    """The stage ``name`` of ``registry`` built with ``params``; an unknown name or keyword
+    argument is a ValueError that names the ``kind`` and lists the known names."""
     try:
-        factory = PLANNERS[name]
+        factory = registry[name]
     except KeyError:
-        raise ValueError(f"unknown planner {name!r}; known: {', '.join(PLANNERS)}") from None
+        raise ValueError(f"unknown {kind} {name!r}; known: {', '.join(registry)}") from None
     try:
         return factory(**params)
     except TypeError as err:
-        raise ValueError(f"planner {name!r}: {err}") from None
+        raise ValueError(f"{kind} {name!r}: {err}") from None
+
+
+def make_planner(name: str, **params):
+    """The registered planner ``name`` built with ``params``."""
+    return build("planner", PLANNERS, name, params)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from functools import partial
 from types import MappingProxyType
 
+from planning.registry import build
 from tracking.oracle import OracleTracker
 from tracking.trackers import KalmanTracker
 
@@ -17,13 +18,5 @@ TRACKERS = MappingProxyType({
 
 
 def make_tracker(name: str, **params):
-    """A fresh tracker ``name`` built with ``params``; unknown names and keyword arguments
-    are a ValueError that lists the valid ones."""
-    try:
-        factory = TRACKERS[name]
-    except KeyError:
-        raise ValueError(f"unknown tracker {name!r}; known: {', '.join(TRACKERS)}") from None
-    try:
-        return factory(**params)
-    except TypeError as err:
-        raise ValueError(f"tracker {name!r}: {err}") from None
+    """A fresh tracker ``name`` built with ``params``."""
+    return build("tracker", TRACKERS, name, params)
