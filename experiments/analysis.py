@@ -89,6 +89,10 @@ def paired_difference(runs: pd.DataFrame, a: str, b: str, metric: str = "max_p_a
     ok = runs[runs["status"] == "ok"]
     params = [c for c in ok.columns if "." in c or c == "scenario"]
     keys = [c for c in params if c != column] + ["replicate"]
+    values = pd.to_numeric(ok[metric], errors="coerce").astype(float)  # booleans count as 0/1
+    if values.isna().all():
+        raise ValueError(f"metric {metric!r} is not numeric")
+    ok = ok.assign(**{metric: values})
     left = ok[ok[column] == a].set_index(keys)[metric]
     right = ok[ok[column] == b].set_index(keys)[metric]
     joined = pd.concat([left.rename("a"), right.rename("b")], axis=1, join="inner").dropna()

@@ -148,19 +148,20 @@ def _moving(mean, velocity, cov=((0.5, 0.0), (0.0, 0.5)), velocity_cov=((0.02, 0
     return ObstaclePrior(mean, cov, velocity=velocity, velocity_cov=velocity_cov)
 
 
-# Moving obstacles: the vehicle goes from (0, 0) to (40, 0) at 1 m/s and would meet each
-# obstacle around x = 16–26 m if neither gave way.
+# Moving obstacles: the vehicle goes from (0, 0) to (40, 0) at 1 m/s; each moving obstacle
+# goes at 2 m/s, twice the vehicle's speed, and would meet it around t = 13–20 s if neither
+# gave way. A planner that sees only where an obstacle is now reacts late to one this fast.
 _EAST = dict(start=(0.0, 0.0), goal=(40.0, 0.0), max_steps=900)
 MOVING_SCENARIOS = {
-    "crossing": Scenario("crossing", obstacles=(_moving((20.0, -20.0), (0.0, 1.0)),), **_EAST,
-                         notes="an obstacle crossing the path from the right at 1 m/s"),
-    "head-on": Scenario("head-on", obstacles=(_moving((40.0, 0.5), (-1.0, 0.0)),), **_EAST,
-                        notes="an obstacle coming straight at the vehicle at 1 m/s"),
-    "overtaking": Scenario("overtaking", obstacles=(_moving((8.0, 0.3), (0.5, 0.0)),), **_EAST,
-                           notes="a slower obstacle ahead, going the same way at 0.5 m/s"),
+    "crossing": Scenario("crossing", obstacles=(_moving((20.0, -40.0), (0.0, 2.0)),), **_EAST,
+                         notes="an obstacle crossing the path from the right at 2 m/s"),
+    "head-on": Scenario("head-on", obstacles=(_moving((60.0, 0.5), (-2.0, 0.0)),), **_EAST,
+                        notes="an obstacle coming straight at the vehicle at 2 m/s"),
+    "overtaking": Scenario("overtaking", obstacles=(_moving((-12.0, 0.5), (2.0, 0.0)),), **_EAST,
+                           notes="a faster obstacle coming up from behind at 2 m/s to overtake"),
     "mixed": Scenario("mixed", obstacles=(ObstaclePrior((12.0, 3.0), ((2.0, 0.5), (0.5, 1.5))),
-                                          _moving((26.0, 26.0), (0.0, -1.0))), **_EAST,
-                      notes="a static obstacle, then one crossing from the left"),
+                                          _moving((26.0, 52.0), (0.0, -2.0))), **_EAST,
+                      notes="a static obstacle, then one crossing from the left at 2 m/s"),
 }
 SCENARIOS = MappingProxyType(dict(SCENARIOS) | MOVING_SCENARIOS)
 

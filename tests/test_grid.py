@@ -95,6 +95,7 @@ def test_shipped_grids_are_valid():
     assert load_spec(DEFAULT_GRID.with_name("eta_rs_sweep.toml")).runs == 120
     assert load_spec(DEFAULT_GRID.with_name("turning_limits.toml")).runs == 320
     assert load_spec(DEFAULT_GRID.with_name("calibration.toml")).steps
+    assert load_spec(DEFAULT_GRID.with_name("moving.toml")).runs == 800
 
 
 def test_seeds_depend_on_scenario_and_replicate_only():

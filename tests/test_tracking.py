@@ -316,12 +316,12 @@ def test_moving_obstacles_move_and_are_tracked_with_velocity():
     episode = run_episode(scenario, ProbabilisticAPF(), seed=2, tracker=make_tracker("ekf", model="constant-velocity"),
                           max_steps=200)
     steps = episode.steps
-    assert steps["truth_y_1"].iloc[100] - steps["truth_y_1"].iloc[0] == pytest.approx(10.0, abs=4.0)  # 1 ± 0.14 m/s
+    assert steps["truth_y_1"].iloc[100] - steps["truth_y_1"].iloc[0] == pytest.approx(20.0, abs=4.0)  # 2 ± 0.14 m/s
     assert steps["truth_x_1"].iloc[100] == pytest.approx(steps["truth_x_1"].iloc[0], abs=1.0)
     tracker = make_tracker("ekf", model="constant-velocity")
     tracker.reset(scenario, np.random.default_rng(0))
     est = tracker.estimates()
-    assert est.velocities[0] == pytest.approx([0.0, 1.0]) and est.velocity_covs.shape == (1, 2, 2)
+    assert est.velocities[0] == pytest.approx([0.0, 2.0]) and est.velocity_covs.shape == (1, 2, 2)
     last = episode.steps.iloc[-1]
     assert math.hypot(last["est_x_1"] - last["truth_x_1"], last["est_y_1"] - last["truth_y_1"]) < 1.0
 
@@ -331,9 +331,9 @@ def test_oracle_carries_the_prior_forward():
     scenario = get_scenario("head-on")
     tracker.reset(scenario, np.random.default_rng(0))
     est = tracker.update(10.0, np.zeros(3), None)
-    assert est.means[0] == pytest.approx([30.0, 0.5])
+    assert est.means[0] == pytest.approx([40.0, 0.5])
     assert est.covs[0] == pytest.approx(np.eye(2) * (0.5 + 100 * 0.02))
-    assert est.velocities[0] == pytest.approx([-1.0, 0.0]) and est.cross_covs[0] == pytest.approx(np.eye(2) * 0.2)
+    assert est.velocities[0] == pytest.approx([-2.0, 0.0]) and est.cross_covs[0] == pytest.approx(np.eye(2) * 0.2)
 
 
 def test_velocity_covariance_must_be_positive_semidefinite():
