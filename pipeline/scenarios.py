@@ -134,13 +134,15 @@ SCENARIOS = MappingProxyType({
                             notes="case 1 of the paper: O1 alone"),
     "paper-case2": Scenario("paper-case2", PAPER_START, PAPER_GOAL, (O1, O2, O3),
                             notes="case 2 of the paper: O1, O2, O3 (O3's Σ corrected)"),
-    # obstacles straight across the line to the goal, symmetric about it: in front of them
-    # the attraction and the repulsions cancel, and the outer ones hold the vehicle on the
-    # line (a true local minimum of the classic APF, not a saddle that noise escapes)
+    # a wall of five obstacles straight across the line to the goal, symmetric about it: in
+    # front of it the attraction and the repulsions cancel, and the outer obstacles push a
+    # vehicle that strays sideways back onto the line, so for the classic APF this is a
+    # true local minimum (a stable one, which its per-step sampling noise does not shake),
+    # not a saddle (one obstacle, or a row of three, is a saddle that noise escapes)
     "apf-trap": Scenario("apf-trap", (0.0, 0.0), (30.0, 0.0),
                          tuple(ObstaclePrior((15.0, y), ((0.01, 0.0), (0.0, 0.01)), truth=(15.0, y))
-                               for y in (-3.0, 0.0, 3.0)),
-                         max_steps=900, notes="a symmetric row of obstacles across the line to the goal"),
+                               for y in (-6.0, -3.0, 0.0, 3.0, 6.0)),
+                         max_steps=900, notes="a symmetric wall of five obstacles across the line to the goal"),
 })
 
 

@@ -90,11 +90,16 @@ def test_paper_claims_reproduced():
 
 def test_outcome_labels():
     from pipeline.outcomes import OutcomeRules
-    from planning.planners import RiskSampling
+    from planning.planners import ClassicAPF
 
     trap = get_scenario("apf-trap")
-    assert run_episode(trap, ProbabilisticAPF(), seed=0).summary["outcome"] == "stuck"  # the local minimum
-    assert run_episode(trap, RiskSampling(), seed=0).summary["outcome"] == "reached"
+    # the classic APF's local minimum holds it although it samples the obstacles afresh
+    # each step, and holds the PAPF too
+    for seed in range(5):
+        episode = run_episode(trap, ClassicAPF(), seed=seed)
+        assert episode.summary["outcome"] == "stuck"
+        assert episode.steps["x"].iloc[-1] < 15.0 - 5.0 and abs(episode.steps["y"].iloc[-1]) < 1.0
+    assert run_episode(trap, ProbabilisticAPF(), seed=0).summary["outcome"] == "stuck"
     wall = Scenario("wall", (0.0, 0.0), (30.0, 0.0),
                     (ObstaclePrior((5.0, 0.0), ((1.0, 0.0), (0.0, 1.0)), truth=(5.0, 0.0)),))
     from planning.planners import Command

@@ -96,6 +96,7 @@ def test_shipped_grids_are_valid():
     assert load_spec(DEFAULT_GRID.with_name("turning_limits.toml")).runs == 320
     assert load_spec(DEFAULT_GRID.with_name("calibration.toml")).steps
     assert load_spec(DEFAULT_GRID.with_name("moving.toml")).runs == 800
+    assert load_spec(DEFAULT_GRID.with_name("apf_trap.toml")).runs == 100
 
 
 def test_seeds_depend_on_scenario_and_replicate_only():
