@@ -139,11 +139,18 @@ class GridDirectory:
         numbers = [int(p.stem.split("-")[1]) for p in self.runs.glob("part-*.parquet")]
         return max(numbers, default=0) + 1
 
-    def write(self, sequence: int, rows: list[dict], steps: list[pd.DataFrame]) -> None:
+    def write(self, sequence: int, rows: list[dict], steps: list[pd.DataFrame], parameters=None) -> None:
+        """One shard of runs (and their steps). ``parameters`` ({name: "number" | "text"})
+        are given one type in every shard, a missing one as NaN, so that the shards read
+        as one table (``pandas.read_parquet(DIR / "runs")`` takes the first one's columns)."""
         # steps first: a runs shard means its runs are complete
         if steps:
             _write_parquet(pd.concat(steps, ignore_index=True), self.steps / f"part-{sequence:06d}.parquet")
-        _write_parquet(pd.DataFrame(rows), self.runs / f"part-{sequence:06d}.parquet")
+        frame = pd.DataFrame(rows)
+        for name, kind in (parameters or {}).items():
+            values = frame[name] if name in frame else pd.Series([None] * len(frame), index=frame.index, dtype=object)
+            frame[name] = pd.to_numeric(values) if kind == "number" else values.astype("str").where(values.notna())
+        _write_parquet(frame, self.runs / f"part-{sequence:06d}.parquet")
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
@@ -206,6 +213,7 @@ def run_grid(spec: GridSpec, out, *, executor: Executor | None = None, force=Fal
     done = failed = 0
     started = time.perf_counter()
     sequence = directory.next_sequence()
+    parameters = spec.parameters
     # a bounded window of chunks in flight: memory does not grow with the grid
     queue = iter(chunks)
     in_flight = set()
@@ -224,7 +232,7 @@ def run_grid(spec: GridSpec, out, *, executor: Executor | None = None, force=Fal
                 results = future.result()
                 rows = [row for row, _ in results]
                 steps = [s for _, s in results if s is not None]
-                directory.write(sequence, rows, steps)
+                directory.write(sequence, rows, steps, parameters)
                 sequence += 1
                 failed += sum(r["status"] != "ok" for r in rows)
                 done += len(rows)

@@ -75,6 +75,18 @@ class GridSpec:
     def runs(self) -> int:
         return len(self.cells) * self.replicates
 
+    @property
+    def parameters(self) -> dict[str, str]:
+        """Every parameter some cell sets, and the kind of its values ("number" or "text").
+        Subgrids may set different ones; every runs shard carries them all (missing: NaN)."""
+        kinds: dict[str, str] = {}
+        for cell in self.cells:
+            for name, value in cell.params:
+                numeric = isinstance(value, (int, float)) and not isinstance(value, bool)
+                if kinds.get(name) != "text":
+                    kinds[name] = "number" if numeric else "text"
+        return kinds
+
 
 def _canonical(value) -> str:
     return json.dumps(value, sort_keys=True, separators=(",", ":"), default=str)

@@ -130,6 +130,7 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
         "vehicle": getattr(vehicle, "name", type(vehicle).__name__),
         "seed": _seed_label(seed),
         "outcome": outcome,
+        "collided": outcome == "collided",  # the outcome as a flag, to average and plot
         "steps": int(k),
         "time_to_goal_s": float(k * dt) if reached else float("nan"),
         "final_distance_m": float(math.hypot(state.x - goal[0], state.y - goal[1])),

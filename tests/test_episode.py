@@ -112,6 +112,7 @@ def test_outcome_labels():
 
     collided = run_episode(wall, Blind(), seed=0)
     assert collided.summary["outcome"] == "collided" and collided.summary["steps"] == 40  # ends at 1 m
+    assert collided.summary["collided"] and not run_episode(wall, ProbabilisticAPF(), seed=0).summary["collided"]
 
     rules = OutcomeRules(window_s=1.0)
     flipping = np.tile([0.0, 1.0], 30)

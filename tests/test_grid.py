@@ -93,7 +93,7 @@ def test_bad_specs_are_rejected_before_any_run(raw, message):
 def test_shipped_grids_are_valid():
     assert load_spec(DEFAULT_GRID).runs == 840
     assert load_spec(DEFAULT_GRID.with_name("eta_rs_sweep.toml")).runs == 120
-    assert load_spec(DEFAULT_GRID.with_name("turning_limits.toml")).runs == 320
+    assert load_spec(DEFAULT_GRID.with_name("turning_limits.toml")).runs == 1600
     assert load_spec(DEFAULT_GRID.with_name("calibration.toml")).steps
     assert load_spec(DEFAULT_GRID.with_name("moving.toml")).runs == 800
     assert load_spec(DEFAULT_GRID.with_name("apf_trap.toml")).runs == 100
@@ -124,6 +124,24 @@ def test_tables_are_identical_whatever_the_backend(tmp_path):
     manifest = json.loads((tmp_path / "serial" / "manifest.json").read_text())
     assert manifest["spec_hash"] == spec.spec_hash and manifest["seed"] == 5 and manifest["versions"]["numpy"]
     assert pd.read_parquet(tmp_path / "serial" / "runs").shape[0] == spec.runs
+
+
+def test_subgrids_with_different_parameters_read_as_one_table(tmp_path):
+    # the first shard holds oracle runs, which set no sensor or tracker.start; reading the
+    # directory (which takes the first shard's columns) must still give every parameter
+    spec = parse_spec({"replicates": 2, "seed": 1, "base": {"scenario": "paper-case1", "run": {"max_steps": 20}},
+                       "axes": {"planner.name": ["papf"]},
+                       "subgrid": [{"axes": {"tracker.name": ["oracle"]}},
+                                   {"axes": {"tracker.name": ["ekf"], "tracker.start": ["measurement"],
+                                             "sensor.max_range": [10.0, 30.0]}}]})
+    assert spec.parameters["sensor.max_range"] == "number" and spec.parameters["tracker.start"] == "text"
+    run_grid(spec, tmp_path, progress=False)
+    runs = pd.read_parquet(tmp_path / "runs")
+    assert len(runs) == 6 and {"sensor.max_range", "tracker.start"} <= set(runs.columns)
+    oracle = runs[runs["tracker.name"] == "oracle"]
+    assert oracle["sensor.max_range"].isna().all() and oracle["tracker.start"].isna().all()
+    ekf = runs[runs["tracker.name"] == "ekf"]
+    assert sorted(ekf["sensor.max_range"]) == [10.0, 10.0, 30.0, 30.0] and (ekf["tracker.start"] == "measurement").all()
 
 
 def test_paired_runs_share_their_world(tmp_path):
