@@ -197,9 +197,16 @@ class VelocityAwarePAPF:
     position block of F(τ) P F(τ)ᵀ for constant velocity). The risk of an obstacle is that
     of the most dangerous time τ* among ``horizon_points`` + 1 times from now: acting on the
     worst predicted encounter, not the present one, is what lets the vehicle give way
-    before a crossing obstacle arrives. The repulsion is the exact one of eq. (13) at τ*,
-    −η_p/(1 − p(τ*)) ∇_p p(τ*) (a shift of the vehicle's position shifts every predicted
-    relative position alike). With zero velocities it is ``papf-exact``.
+    before a crossing obstacle arrives.
+
+    The repulsion of an obstacle is the exact one of eq. (13), −η_p/(1 − p) ∇_p p, at the
+    present or at τ*, whichever is stronger (a shift of the vehicle's position shifts
+    every predicted relative position alike, so ∇_p is the gradient in the relative
+    position). The present is not optional: at the worst time of a straight-line
+    prediction the predicted vehicle passes closest to the obstacle, so when it heads
+    straight at one the gradient at τ* vanishes (the centre of the Gaussian is a maximum
+    of p) and the τ* term alone lets it drive in. For a static obstacle and a vehicle at
+    rest it is ``papf-exact``.
 
     Parameters
     ----------
@@ -244,9 +251,15 @@ class VelocityAwarePAPF:
                  + (tau**2)[None, :, None, None] * velocity_covs[:, None])  # (N, K, 2, 2)
         p = collision_probability(rel, cov_t, self.safety_radius)  # (N, K)
         worst = np.argmax(p, axis=1)
-        rows = np.arange(n)
-        rel_w, cov_w = np.ascontiguousarray(rel[rows, worst]), np.ascontiguousarray(cov_t[rows, worst])
+        ahead = np.flatnonzero(worst > 0)
+        rows = np.concatenate([np.arange(n), ahead])  # the present of every obstacle, then the worst times ahead
+        times = np.concatenate([np.zeros(n, int), worst[ahead]])
+        rel_w, cov_w = np.ascontiguousarray(rel[rows, times]), np.ascontiguousarray(cov_t[rows, times])
         p_w, grad = collision_probability_gradient(rel_w, cov_w, self.safety_radius, with_probability=True)
         q_w = potentials.complement(rel_w, cov_w, self.safety_radius, p_w)
-        force = force + potentials.exact_repulsion(grad, q_w, self.eta_p).sum(axis=0)
+        push = potentials.exact_repulsion(grad, q_w, self.eta_p)
+        present, predicted = push[:n], push[n:]
+        stronger = np.hypot(*predicted.T) > np.hypot(*present[ahead].T)
+        present[ahead[stronger]] = predicted[stronger]  # per obstacle the stronger of the two
+        force = force + present.sum(axis=0)
         return Command(potentials.heading_from_force(force, heading), force, p[:, 0].copy())

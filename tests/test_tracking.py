@@ -361,3 +361,21 @@ def test_velocity_aware_planner_gives_way_earlier_to_a_crossing_obstacle():
     assert abs(static.heading) < 0.05
     assert abs(moving.heading) > abs(static.heading) + 0.05
     assert moving.probabilities[0] == pytest.approx(static.probabilities[0])  # the present risk, for the table
+
+
+def test_velocity_aware_planner_still_repels_an_obstacle_dead_ahead():
+    from planning.planners import VelocityAwarePAPF
+    from planning.registry import make_planner
+
+    # heading straight at a static obstacle: the worst predicted time is the one at which
+    # the vehicle would be on it, where the gradient of p vanishes; the present repulsion
+    # must still push the vehicle back, at least as hard as the paper's exact PAPF does
+    means, covs = np.array([[6.0, 0.0]]), np.array([np.eye(2) * 0.5])
+    goal = np.array([40.0, 0.0])
+    args = (np.zeros(2), 0.0, goal, means, covs, np.random.default_rng(0))
+    attraction = 0.2 * goal
+    planner = VelocityAwarePAPF(horizon=10.0)
+    exact = make_planner("papf-exact").command(*args).force - attraction
+    ahead = planner.command(*args, velocities=np.zeros((1, 2)), velocity_covs=np.zeros((1, 2, 2)),
+                            cross_covs=np.zeros((1, 2, 2))).force - attraction
+    assert exact[0] < 0 and ahead[0] <= exact[0] * (1 - 1e-9)
