@@ -53,6 +53,13 @@ MAX_NODES = 512
 # slow; e^{-700} ≈ 1e-304 is far below anything reported.
 MIN_EXPONENT = -700.0
 
+# Far field: when the circle's boundary is d from the mean, the mass on the far side of it
+# is at most exp(−d²/(2λ_max)) (|δ − μ| ≤ σ_max‖z‖ and P(‖z‖ ≥ t) = e^{−t²/2} in 2-D),
+# and the gradient at most R/√|Σ| times that. Beyond this exponent the bound is below half
+# the smallest positive double, so the correctly rounded value is exactly 0 (or 1): a
+# tracker's tight Σ seen from far away needs no integral at all.
+FAR_EXPONENT = 750.0
+
 _ANGLES = 2.0 * np.pi * np.arange(MAX_NODES) / MAX_NODES
 _COS = np.cos(_ANGLES)
 _SIN = np.sin(_ANGLES)
@@ -201,11 +208,16 @@ def probability(mu, cov, radius, complement, out, certified):
         det = sxx * syy - sxy * sxy
         lam_max = 0.5 * (sxx + syy) + math.hypot(0.5 * (sxx - syy), sxy)
         R = radius[i]
+        mx, my = mu[i, 0], mu[i, 1]
+        gap = math.hypot(mx, my) - R  # > 0: the mean is outside the circle
+        if gap * gap > 2.0 * lam_max * FAR_EXPONENT:  # far side's mass rounds to 0
+            out[i] = 1.0 if (gap > 0) == complement else 0.0
+            certified[i] = True
+            continue
         lam_min = det / lam_max
         if lam_max * lam_max > MAX_CONDITION * det or R * R > MAX_RADIUS_RATIO**2 * lam_min:
             certified[i] = False
             continue
-        mx, my = mu[i, 0], mu[i, 1]
         inside = mx * mx + my * my < R * R
         m, k00, k01, k11 = _frame(mx, my, sxx, sxy, syy, inside)
         norm = 1.0 / (_TWO_PI * math.sqrt(det))
@@ -255,10 +267,16 @@ def gradient(mu, cov, radius, out, certified):
         a, b, c = 0.5 * syy / det, -sxy / det, 0.5 * sxx / det
         R = radius[i]
         lam_max = 0.5 * (sxx + syy) + math.hypot(0.5 * (sxx - syy), sxy)
+        mx, my = mu[i, 0], mu[i, 1]
+        gap = math.hypot(mx, my) - R
+        if gap * gap > 2.0 * lam_max * (FAR_EXPONENT + math.log(max(R / math.sqrt(det), 1.0))):
+            out[i, 0] = 0.0  # |∇p| ≤ R/√|Σ| e^{−gap²/(2λ_max)}: rounds to 0
+            out[i, 1] = 0.0
+            certified[i] = True
+            continue
         if R * R * lam_max > MAX_CIRCLE_RATIO**2 * det:  # R > 20 σ_minor
             certified[i] = False
             continue
-        mx, my = mu[i, 0], mu[i, 1]
         n = 32
         stride = MAX_NODES // n
         gx, gy, w, hx, hy, qx, qy = _circle_sums(R, mx, my, a, b, c, 0, stride, n)
