@@ -85,6 +85,7 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
 
     rules = OutcomeRules() if outcome_rules is None else outcome_rules
     reached = collided = False
+    collision_r2 = scenario.collision_radius**2
     k = 0
     while True:
         position = np.array([state.x, state.y])
@@ -95,7 +96,9 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
             first_scan = k if first_scan is None else first_scan
         estimates = tracker.update(k * dt, pose, scan)
         means, covs = estimates.for_planner()
-        collided = collided or bool(np.any(np.hypot(*(truth - position).T) <= scenario.collision_radius))
+        if n and not collided:
+            gap = truth - position
+            collided = bool(np.min(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1]) <= collision_r2)
         done = reached or collided or k == limit
         cmd = None
         if not done:

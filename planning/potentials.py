@@ -19,7 +19,6 @@ from planning.collision import collision_probability, collision_probability_grad
 MIN_COMPLEMENT = 1e-6
 # Eq. (3) is singular at ρ = 0: the distance is floored here for the magnitude.
 MIN_DISTANCE = 0.1
-_ADJUGATE_SIGNS = np.array([[1.0, -1.0], [-1.0, 1.0]])
 
 
 def attraction_force(position, goal, epsilon):
@@ -41,10 +40,10 @@ def paper_repulsion(position, means, covs, p, q, eta_p):
     """
     away = np.asarray(position, float) - means
     # Σ⁻¹ = adj(Σ)/|Σ|, with the gain folded into 1/|Σ|
-    adjugate = covs[:, ::-1, ::-1] * _ADJUGATE_SIGNS
-    det = covs[:, 0, 0] * covs[:, 1, 1] - covs[:, 0, 1] * covs[:, 1, 0]
-    gain = (eta_p * p) / (np.maximum(q, MIN_COMPLEMENT) * det)
-    return np.einsum("nij,nj,n->ni", adjugate, away, gain)
+    a, b, c = covs[:, 0, 0], covs[:, 0, 1], covs[:, 1, 1]
+    gain = (eta_p * p) / (np.maximum(q, MIN_COMPLEMENT) * (a * c - b * b))
+    ax, ay = away[:, 0], away[:, 1]
+    return np.stack([gain * (c * ax - b * ay), gain * (a * ay - b * ax)], axis=-1)
 
 
 def exact_repulsion(grad_p, q, eta_p):
