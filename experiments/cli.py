@@ -139,8 +139,17 @@ def _grid_summary(args) -> int:
     with pd.option_context("display.width", 200, "display.max_columns", 40):
         print(table.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
     if args.compare:
+        column = getattr(args, "column", None) or "planner.name"
+        if column not in runs.columns:
+            raise CommandLineError(f"papf: unknown --column {column!r}; "
+                                   f"parameters: {', '.join(c for c in runs.columns if '.' in c)}")
         a, b = args.compare
-        diff = paired_difference(runs, a, b, metric=args.metric)
+        if runs[column].dtype.kind in "fi":  # a numeric parameter: compare its values as numbers
+            try:
+                a, b = float(a), float(b)
+            except ValueError:
+                raise CommandLineError(f"papf: --compare values for {column} must be numbers, got {a!r} {b!r}") from None
+        diff = paired_difference(runs, a, b, metric=args.metric, column=column)
         print(diff.to_string(index=False, float_format=lambda v: f"{v:.4f}"))
     print(f"wrote {out / 'summary.csv'} and {out / 'summary.parquet'}")
     return 0
@@ -181,7 +190,10 @@ def build_parser() -> argparse.ArgumentParser:
     summary = grid_sub.add_parser("summary", help="grouped summary with 95 %% intervals")
     summary.add_argument("dir")
     summary.add_argument("--by", help="comma-separated grouping columns (default scenario,planner.name,tracker.name)")
-    summary.add_argument("--compare", nargs=2, metavar=("A", "B"), help="paired comparison of two planners")
+    summary.add_argument("--compare", nargs=2, metavar=("A", "B"),
+                         help="paired comparison of two values of --column (default: two planners)")
+    summary.add_argument("--column", default="planner.name",
+                         help="the parameter whose values --compare pairs (default planner.name)")
     summary.add_argument("--metric", default="max_p_any", help="metric of the paired comparison")
     summary.set_defaults(run=_grid_summary)
     plot = grid_sub.add_parser("plot", help="standard figures of a grid")

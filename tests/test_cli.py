@@ -83,6 +83,26 @@ def test_grid_run_progress_summary_and_plot(tmp_path):
     assert plot.returncode == 0 and list((out / "figures").glob("*.png"))
     bad_by = run_cli("grid", "summary", str(out), "--by", "colour")
     assert bad_by.returncode == 2 and "unknown --by column(s) colour" in bad_by.stderr
+    flag = run_cli("grid", "summary", str(out), "--compare", "papf", "apf", "--metric", "entered_danger_zone")
+    assert flag.returncode == 0 and "entered_danger_zone" in flag.stdout  # a boolean metric pairs as 0/1
+    text = run_cli("grid", "summary", str(out), "--compare", "papf", "apf", "--metric", "outcome")
+    assert text.returncode == 2 and text.stderr.strip() == "papf: error: metric 'outcome' is not numeric"
+
+
+def test_summary_compares_two_values_of_any_parameter(tmp_path):
+    spec = tmp_path / "g.toml"
+    spec.write_text(GRID.replace('"planner.name" = ["papf", "apf"]', '"planner.eta_p" = [20.0, 80.0]'))
+    out = tmp_path / "out"
+    assert run_cli("grid", "run", str(spec), "--out", str(out), "--quiet").returncode == 0
+    ok = run_cli("grid", "summary", str(out), "--compare", "80", "20", "--column", "planner.eta_p",
+                 "--metric", "max_p_any")
+    assert ok.returncode == 0, ok.stderr
+    row = [line for line in ok.stdout.splitlines() if "max_p_any" in line and "80.0" in line]
+    assert row and float(row[0].split()[-3]) < 0  # the larger gain keeps the peak p lower
+    bad = run_cli("grid", "summary", str(out), "--compare", "80", "high", "--column", "planner.eta_p")
+    assert bad.returncode == 2 and "must be numbers" in bad.stderr and "Traceback" not in bad.stderr
+    unknown = run_cli("grid", "summary", str(out), "--compare", "1", "2", "--column", "planner.colour")
+    assert unknown.returncode == 2 and "unknown --column 'planner.colour'" in unknown.stderr
 
 
 @pytest.mark.parametrize("setup, message", [
