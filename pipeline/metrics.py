@@ -33,16 +33,12 @@ def heading_variation(heading: np.ndarray) -> float:
 def position_errors(steps: pd.DataFrame, n: int):
     """Per step and obstacle: the estimate error e = μ̂ − x_true (steps, n, 2) and the
     position covariance (steps, n, 2, 2); NaN where no confirmed track follows it."""
-    rows = len(steps)
-    err = np.full((rows, n, 2), np.nan)
-    cov = np.full((rows, n, 2, 2), np.nan)
-    for i in range(n):
-        s = i + 1
-        err[:, i, 0] = steps[f"est_x_{s}"] - steps[f"truth_x_{s}"]
-        err[:, i, 1] = steps[f"est_y_{s}"] - steps[f"truth_y_{s}"]
-        cov[:, i, 0, 0] = steps[f"est_sxx_{s}"]
-        cov[:, i, 0, 1] = cov[:, i, 1, 0] = steps[f"est_sxy_{s}"]
-        cov[:, i, 1, 1] = steps[f"est_syy_{s}"]
+    def block(prefix):  # (steps, n) from the columns prefix_1 … prefix_n, in one pass
+        return steps[[f"{prefix}_{i + 1}" for i in range(n)]].to_numpy(float).reshape(len(steps), n)
+
+    err = np.stack([block("est_x") - block("truth_x"), block("est_y") - block("truth_y")], axis=-1)
+    sxx, sxy, syy = block("est_sxx"), block("est_sxy"), block("est_syy")
+    cov = np.stack([np.stack([sxx, sxy], axis=-1), np.stack([sxy, syy], axis=-1)], axis=-2)
     return err, cov
 
 

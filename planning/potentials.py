@@ -43,7 +43,10 @@ def paper_repulsion(position, means, covs, p, q, eta_p):
     a, b, c = covs[:, 0, 0], covs[:, 0, 1], covs[:, 1, 1]
     gain = (eta_p * p) / (np.maximum(q, MIN_COMPLEMENT) * (a * c - b * b))
     ax, ay = away[:, 0], away[:, 1]
-    return np.stack([gain * (c * ax - b * ay), gain * (a * ay - b * ax)], axis=-1)
+    force = np.empty_like(away)
+    force[:, 0] = gain * (c * ax - b * ay)
+    force[:, 1] = gain * (a * ay - b * ax)
+    return force
 
 
 def exact_repulsion(grad_p, q, eta_p):
