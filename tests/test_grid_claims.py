@@ -1,0 +1,68 @@
+"""The claims the README makes from the shipped grids, checked on small cuts of them:
+``moving.toml`` (the velocity-aware PAPF against the paper's on moving obstacles) and
+``turning_limits.toml`` (the paper's remark on speed and reacting earlier)."""
+
+from __future__ import annotations
+
+import tomllib
+from concurrent.futures import ProcessPoolExecutor
+
+import pytest
+
+from experiments.analysis import paired_difference, summarize
+from experiments.runner import load_results, run_grid
+from experiments.spec import DEFAULT_GRID, parse_spec
+
+MOVING = DEFAULT_GRID.with_name("moving.toml")
+
+
+@pytest.mark.statistical
+def test_velocity_aware_planner_enters_the_danger_zone_less_often(tmp_path):
+    raw = tomllib.loads(MOVING.read_text())
+    raw["replicates"] = 15
+    raw["axes"]["tracker.name"] = ["ekf"]
+    spec = parse_spec(raw)
+    assert set(spec.raw["axes"]["scenario"]) == {"crossing", "head-on", "overtaking", "mixed"}
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        run_grid(spec, tmp_path, executor=pool, progress=False)
+    runs, _ = load_results(tmp_path)
+    assert (runs["status"] == "ok").all()
+    table = summarize(runs, by=["planner.name"]).set_index("planner.name")
+    static, moving = table.loc["papf"], table.loc["papf-velocity"]
+    assert static["runs"] == moving["runs"] == 60
+    # the exact binomial 95 % intervals of the danger-zone rate do not overlap ...
+    assert moving["danger_zone_rate_hi"] < static["danger_zone_rate_lo"], table.T
+    # ... on every scenario the paired difference (same world, same noise) is below zero ...
+    diff = paired_difference(runs, "papf-velocity", "papf", metric="entered_danger_zone")
+    assert len(diff) == 4 and (diff["mean_difference"] < 0).all(), diff
+    assert (diff["hi"] < 0).sum() >= 3, diff
+    # ... at a comparable path length: within 5 % on average, and the intervals overlap
+    assert abs(moving["path_length_m"] - static["path_length_m"]) <= 0.05 * static["path_length_m"]
+    assert moving["path_length_m_lo"] <= static["path_length_m_hi"]
+    assert static["path_length_m_lo"] <= moving["path_length_m_hi"]
+
+
+@pytest.mark.statistical
+def test_turning_limits_speed_gain_and_sensor_range(tmp_path):
+    # a small cut of experiments/grids/turning_limits.toml (case 2, 0.3 rad/s)
+    raw = tomllib.loads(DEFAULT_GRID.with_name("turning_limits.toml").read_text())
+    raw["replicates"] = 20
+    raw["axes"] = {"scenario": ["paper-case2"], "vehicle.speed": [1.0, 3.0]}
+    raw["subgrid"] = [{"axes": {"planner.eta_p": [20.0, 80.0]}},
+                      {"axes": {"tracker.name": ["ekf"], "tracker.start": ["measurement"],
+                                "sensor.max_range": [6.0, 10.0]}}]
+    spec = parse_spec(raw)
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        run_grid(spec, tmp_path, executor=pool, progress=False)
+    runs, _ = load_results(tmp_path)
+    oracle = runs[runs["tracker.name"] == "oracle"]
+    peak = oracle.groupby(["planner.eta_p", "vehicle.speed"])["max_p_any"].mean()
+    assert peak[(20.0, 3.0)] > peak[(20.0, 1.0)]  # faster: closer to the obstacles
+    assert peak[(80.0, 3.0)] < peak[(20.0, 3.0)]  # a larger gain reacts earlier
+    zone = oracle.groupby(["planner.eta_p", "vehicle.speed"])["entered_danger_zone"].mean()
+    assert zone[(20.0, 3.0)] > zone[(20.0, 1.0)] and zone[(80.0, 3.0)] < zone[(20.0, 3.0)]
+    # with tracks started from detections, 10 m of range rather than 6 m keeps the vehicle
+    # further from the true obstacles, on the same worlds (paired interval above zero)
+    ekf = runs[runs["tracker.name"] == "ekf"]
+    diff = paired_difference(ekf, 10.0, 6.0, metric="min_clearance_m", column="sensor.max_range")
+    assert diff.loc[0, "pairs"] == 40 and diff.loc[0, "lo"] > 0, diff
