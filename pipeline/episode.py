@@ -105,7 +105,7 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
             if uses_velocity:
                 velocities, velocity_covs, cross_covs = estimates.velocities_for_planner()
                 cmd = planner.command(position, state.heading, goal, means, covs, planner_rng, velocities=velocities,
-                                      velocity_covs=velocity_covs, cross_covs=cross_covs)
+                                      velocity_covs=velocity_covs, cross_covs=cross_covs, own_speed=state.speed)
             else:
                 cmd = planner.command(position, state.heading, goal, means, covs, planner_rng)
         if (cmd is not None and reuse and cmd.probabilities is not None

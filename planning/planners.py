@@ -32,7 +32,11 @@ class Command:
 @runtime_checkable
 class Planner(Protocol):
     """Turns the vehicle's position and heading, the goal and the obstacle estimates into a
-    heading command. ``means`` (n, 2) [m], ``covs`` (n, 2, 2) [m²]; n may be 0."""
+    heading command. ``means`` (n, 2) [m], ``covs`` (n, 2, 2) [m²]; n may be 0.
+
+    A planner whose class sets ``uses_velocity = True`` is also given, as keywords, the
+    estimates' ``velocities`` (n, 2), ``velocity_covs`` (n, 2, 2), position–velocity
+    ``cross_covs`` (n, 2, 2) and the vehicle's current speed ``own_speed``."""
 
     name: str
 
@@ -213,7 +217,8 @@ class VelocityAwarePAPF:
     epsilon, eta_p, safety_radius : as for :class:`ProbabilisticAPF`
     horizon : look-ahead [s]
     horizon_points : predicted times after now
-    speed : the vehicle's speed for the prediction [m/s]
+    speed : the vehicle's speed for the prediction [m/s]; None (the default) takes the
+        speed the episode reports (``own_speed``, the vehicle's current speed), else 1 m/s
     """
 
     epsilon: float = 0.2
@@ -221,7 +226,7 @@ class VelocityAwarePAPF:
     safety_radius: float = 5.0
     horizon: float = 5.0
     horizon_points: int = 10
-    speed: float = 1.0
+    speed: float | None = None
     name: str = "papf-velocity"
     uses_velocity = True
 
@@ -230,12 +235,13 @@ class VelocityAwarePAPF:
         check_positive(self.eta_p, "eta_p")
         check_positive(self.safety_radius, "safety_radius")
         check_positive(self.horizon, "horizon")
-        check_positive(self.speed, "speed")
+        if self.speed is not None:
+            check_positive(self.speed, "speed")
         if int(self.horizon_points) != self.horizon_points or self.horizon_points < 1:
             raise ValueError(f"horizon_points must be a positive integer, got {self.horizon_points!r}")
 
     def command(self, position, heading, goal, means, covs, rng, velocities=None, velocity_covs=None,
-                cross_covs=None):
+                cross_covs=None, own_speed=None):
         force = self.epsilon * (goal - position)
         n = len(means)
         if not n:
@@ -244,7 +250,8 @@ class VelocityAwarePAPF:
         velocity_covs = np.zeros((n, 2, 2)) if velocity_covs is None else np.asarray(velocity_covs, float)
         cross_covs = np.zeros((n, 2, 2)) if cross_covs is None else np.asarray(cross_covs, float)
         tau = self.horizon * np.arange(int(self.horizon_points) + 1) / int(self.horizon_points)  # (K,)
-        own = self.speed * np.array([np.cos(heading), np.sin(heading)])
+        speed = self.speed if self.speed is not None else (1.0 if own_speed is None else float(own_speed))
+        own = speed * np.array([np.cos(heading), np.sin(heading)])
         rel = (means - position)[:, None, :] + (velocities - own)[:, None, :] * tau[None, :, None]  # (N, K, 2)
         sym = cross_covs + np.swapaxes(cross_covs, -1, -2)
         cov_t = (covs[:, None] + tau[None, :, None, None] * sym[:, None]

@@ -379,3 +379,26 @@ def test_velocity_aware_planner_still_repels_an_obstacle_dead_ahead():
     ahead = planner.command(*args, velocities=np.zeros((1, 2)), velocity_covs=np.zeros((1, 2, 2)),
                             cross_covs=np.zeros((1, 2, 2))).force - attraction
     assert exact[0] < 0 and ahead[0] <= exact[0] * (1 - 1e-9)
+
+
+def test_velocity_aware_planner_predicts_with_the_vehicles_own_speed():
+    from pipeline.vehicles import UnicycleVehicle
+    from planning.planners import VelocityAwarePAPF
+
+    seen = []
+
+    class Spy(VelocityAwarePAPF):
+        def command(self, *args, own_speed=None, **kwargs):
+            seen.append(own_speed)
+            return super().command(*args, own_speed=own_speed, **kwargs)
+
+    run_episode(get_scenario("crossing"), Spy(), seed=0, vehicle=UnicycleVehicle(speed=2.5, max_turn_rate=1.0),
+                max_steps=5)
+    assert seen and all(s == 2.5 for s in seen)
+    # a faster own speed predicts the vehicle further along its heading: more risk ahead
+    means, covs = np.array([[12.0, 0.0]]), np.array([np.eye(2) * 0.5])
+    args = (np.zeros(2), 0.0, np.array([40.0, 0.0]), means, covs, np.random.default_rng(0))
+    slow = VelocityAwarePAPF().command(*args, own_speed=0.5).force
+    fast = VelocityAwarePAPF().command(*args, own_speed=2.0).force
+    assert fast[0] < slow[0]
+    assert VelocityAwarePAPF(speed=2.0).command(*args, own_speed=0.5).force == pytest.approx(fast)
