@@ -324,6 +324,14 @@ def test_moving_obstacles_move_and_are_tracked_with_velocity():
     assert est.velocities[0] == pytest.approx([0.0, 2.0]) and est.velocity_covs.shape == (1, 2, 2)
     last = episode.steps.iloc[-1]
     assert math.hypot(last["est_x_1"] - last["truth_x_1"], last["est_y_1"] - last["truth_y_1"]) < 1.0
+    # the estimates carry the full state and its covariance: the filter's own x and P
+    followed = make_tracker("ekf", model="constant-velocity")
+    run_episode(scenario, ProbabilisticAPF(), seed=2, tracker=followed, max_steps=200)
+    est, track = followed.estimates(), followed._tracks[0]
+    assert est.state_covs.shape == (len(est), 4, 4)
+    assert est.states[0] == pytest.approx(track.filter.mean)
+    assert est.state_covs[0] == pytest.approx(track.filter.cov)
+    assert np.any(est.state_covs[0, :2, 2:] != 0)  # position and velocity are correlated
 
 
 def test_oracle_carries_the_prior_forward():

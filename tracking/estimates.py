@@ -68,6 +68,19 @@ class EstimateSet:
             return self.means, self.covs
         return self.means[self.confirmed], self.covs[self.confirmed]
 
+    @property
+    def states(self) -> np.ndarray:
+        """(n, 4) state means (x, y, vx, vy); the velocity is 0 for a static model."""
+        return np.concatenate([self.means, self.velocities], axis=1)
+
+    @property
+    def state_covs(self) -> np.ndarray:
+        """(n, 4, 4) full state covariances, assembled from the position, cross and velocity
+        blocks (for a constant-velocity track, the filter's P)."""
+        top = np.concatenate([self.covs, self.cross_covs], axis=2)
+        bottom = np.concatenate([np.swapaxes(self.cross_covs, 1, 2), self.velocity_covs], axis=2)
+        return np.concatenate([top, bottom], axis=1)
+
     def velocities_for_planner(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Velocities, velocity covariances and cross-covariances of the confirmed tracks."""
         c = self.confirmed
