@@ -183,7 +183,8 @@ def build_parser() -> argparse.ArgumentParser:
     backend = run.add_mutually_exclusive_group()
     backend.add_argument("--workers", type=int, default=None, help="processes (0: serial; default one per core)")
     backend.add_argument("--dask", metavar="local|ADDRESS", help="run on Dask: a LocalCluster or a scheduler address")
-    run.add_argument("--force", action="store_true", help="start over if the directory holds another spec")
+    run.add_argument("--force", action="store_true",
+                     help="start over: discard the runs already in the directory (needed for another spec)")
     run.add_argument("--retry-failed", action="store_true", help="run again the runs that failed")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(run=_grid_run)

@@ -108,15 +108,15 @@ class GridDirectory:
 
     def prepare(self, spec: GridSpec, *, force: bool) -> None:
         manifest = self.path / "manifest.json"
-        if manifest.exists():
+        if manifest.exists() and not force:
             old = json.loads(manifest.read_text())
             if old.get("spec_hash") != spec.spec_hash:
-                if not force:
-                    raise ValueError(f"{self.path} holds a different grid (spec hash {old.get('spec_hash')} "
-                                     f"!= {spec.spec_hash}); use --force to start it over")
-                for folder in (self.runs, self.steps):
-                    for shard in folder.glob("*.parquet"):
-                        shard.unlink()
+                raise ValueError(f"{self.path} holds a different grid (spec hash {old.get('spec_hash')} "
+                                 f"!= {spec.spec_hash}); use --force to start it over")
+        if force:  # start over: the same spec after a code change, or another spec
+            for folder in (self.runs, self.steps):
+                for shard in folder.glob("*.parquet"):
+                    shard.unlink()
         self.runs.mkdir(parents=True, exist_ok=True)
         if spec.steps:
             self.steps.mkdir(parents=True, exist_ok=True)

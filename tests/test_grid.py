@@ -169,6 +169,11 @@ def test_rerun_skips_and_a_changed_spec_is_refused(tmp_path):
         run_grid(changed, tmp_path, progress=False)
     report = run_grid(changed, tmp_path, force=True, progress=False)
     assert report.done == changed.runs and len(load_results(tmp_path)[0]) == changed.runs
+    # --force on the same spec (say, after a code change) also starts over
+    rerun = run_grid(changed, tmp_path, force=True, progress=False)
+    assert rerun.done == changed.runs and rerun.skipped == 0
+    runs = load_results(tmp_path)[0]
+    assert len(runs) == changed.runs and runs["run_id"].is_unique
 
 
 def test_a_failing_run_becomes_a_row_and_retry_failed_reruns_it(tmp_path, monkeypatch):
