@@ -12,6 +12,7 @@ import numpy as np
 
 from planning import potentials
 from planning.collision import collision_probability, collision_probability_gradient
+from planning.prediction import predict_beliefs, velocity_arrays
 from planning.validation import check_positive
 
 
@@ -45,6 +46,14 @@ class Planner(Protocol):
 
 
 _NO_OBSTACLES = np.zeros(0)
+
+
+def _own_speed(configured, reported) -> float:
+    """The vehicle speed a look-ahead assumes: the configured one, else the one the episode
+    reports, else 1 m/s (eq. 5's u)."""
+    if configured is not None:
+        return float(configured)
+    return 1.0 if reported is None else float(reported)
 
 
 @dataclass(frozen=True)
@@ -147,7 +156,12 @@ class RiskSampling:
     horizon_points : evaluation times along the look-ahead
     risk_bound : δ, the admissible risk
     safety_radius : R_s [m]
-    speed : the speed the rollouts assume [m/s]
+    speed : the speed the rollouts assume [m/s]; None (the default) takes the vehicle's
+        current speed as the episode reports it (``own_speed``), else 1 m/s
+
+    Moving obstacles are predicted along with the rollouts (constant velocity, the
+    covariance growing as in :func:`planning.prediction.predict_beliefs`); static ones
+    stay where they are.
     """
 
     candidates: int = 36
@@ -155,8 +169,9 @@ class RiskSampling:
     horizon_points: int = 6
     risk_bound: float = 0.05
     safety_radius: float = 5.0
-    speed: float = 1.0
+    speed: float | None = None
     name: str = "risk-sampling"
+    uses_velocity = True
 
     def __post_init__(self):
         if int(self.candidates) != self.candidates or self.candidates < 3:
@@ -165,11 +180,13 @@ class RiskSampling:
             raise ValueError(f"horizon_points must be a positive integer, got {self.horizon_points!r}")
         check_positive(self.horizon, "horizon")
         check_positive(self.safety_radius, "safety_radius")
-        check_positive(self.speed, "speed")
+        if self.speed is not None:
+            check_positive(self.speed, "speed")
         if not 0 < self.risk_bound < 1:
             raise ValueError(f"risk_bound must be in (0, 1), got {self.risk_bound!r}")
 
-    def command(self, position, heading, goal, means, covs, rng):
+    def command(self, position, heading, goal, means, covs, rng, velocities=None, velocity_covs=None,
+                cross_covs=None, own_speed=None):
         to_goal = np.asarray(goal, float) - np.asarray(position, float)
         goal_heading = float(np.arctan2(to_goal[1], to_goal[0]))
         offsets = np.linspace(-np.pi, np.pi, int(self.candidates), endpoint=False)
@@ -180,9 +197,15 @@ class RiskSampling:
         p_now, _ = potentials.relative_risk(position, means, covs, self.safety_radius)
         times = self.horizon * np.arange(1, int(self.horizon_points) + 1) / int(self.horizon_points)
         direction = np.stack([np.cos(headings), np.sin(headings)], axis=-1)
-        future = position + self.speed * times[None, :, None] * direction[:, None, :]  # (C, H, 2)
-        rel = means[None, None, :, :] - future[:, :, None, :]  # (C, H, N, 2)
-        p = collision_probability(rel, covs[None, None], self.safety_radius)  # (C, H, N)
+        future = position + _own_speed(self.speed, own_speed) * times[None, :, None] * direction[:, None, :]  # (C, H, 2)
+        if velocities is None and velocity_covs is None and cross_covs is None:
+            ahead, spread = means[None, :, :], covs[None, :]  # static: (1, N, 2), (1, N, 2, 2)
+        else:
+            ahead, spread = predict_beliefs(means, covs, *velocity_arrays(len(means), velocities, velocity_covs,
+                                                                          cross_covs), times)
+            ahead, spread = np.swapaxes(ahead, 0, 1), np.swapaxes(spread, 0, 1)  # (H, N, 2), (H, N, 2, 2)
+        rel = ahead[None] - future[:, :, None, :]  # (C, H, N, 2)
+        p = collision_probability(rel, spread[None], self.safety_radius)  # (C, H, N)
         risk = 1.0 - np.prod(1.0 - p, axis=-1).min(axis=-1)  # worst time along each rollout
         admissible = np.flatnonzero(risk <= self.risk_bound)
         best = int(admissible[0]) if admissible.size else int(np.argmin(risk))
@@ -246,16 +269,12 @@ class VelocityAwarePAPF:
         n = len(means)
         if not n:
             return Command(potentials.heading_from_force(force, heading), force, _NO_OBSTACLES)
-        velocities = np.zeros((n, 2)) if velocities is None else np.asarray(velocities, float)
-        velocity_covs = np.zeros((n, 2, 2)) if velocity_covs is None else np.asarray(velocity_covs, float)
-        cross_covs = np.zeros((n, 2, 2)) if cross_covs is None else np.asarray(cross_covs, float)
         tau = self.horizon * np.arange(int(self.horizon_points) + 1) / int(self.horizon_points)  # (K,)
-        speed = self.speed if self.speed is not None else (1.0 if own_speed is None else float(own_speed))
+        speed = _own_speed(self.speed, own_speed)
         own = speed * np.array([np.cos(heading), np.sin(heading)])
-        rel = (means - position)[:, None, :] + (velocities - own)[:, None, :] * tau[None, :, None]  # (N, K, 2)
-        sym = cross_covs + np.swapaxes(cross_covs, -1, -2)
-        cov_t = (covs[:, None] + tau[None, :, None, None] * sym[:, None]
-                 + (tau**2)[None, :, None, None] * velocity_covs[:, None])  # (N, K, 2, 2)
+        predicted, cov_t = predict_beliefs(means, covs, *velocity_arrays(n, velocities, velocity_covs, cross_covs),
+                                           tau)  # (N, K, 2), (N, K, 2, 2)
+        rel = predicted - position - own * tau[None, :, None]  # relative to the vehicle's predicted position
         p = collision_probability(rel, cov_t, self.safety_radius)  # (N, K)
         worst = np.argmax(p, axis=1)
         ahead = np.flatnonzero(worst > 0)

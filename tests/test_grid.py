@@ -95,7 +95,7 @@ def test_shipped_grids_are_valid():
     assert load_spec(DEFAULT_GRID.with_name("eta_rs_sweep.toml")).runs == 120
     assert load_spec(DEFAULT_GRID.with_name("turning_limits.toml")).runs == 1600
     assert load_spec(DEFAULT_GRID.with_name("calibration.toml")).steps
-    assert load_spec(DEFAULT_GRID.with_name("moving.toml")).runs == 800
+    assert load_spec(DEFAULT_GRID.with_name("moving.toml")).runs == 1200
     assert load_spec(DEFAULT_GRID.with_name("apf_trap.toml")).runs == 100
 
 

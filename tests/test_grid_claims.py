@@ -21,6 +21,7 @@ def test_velocity_aware_planner_enters_the_danger_zone_less_often(tmp_path):
     raw = tomllib.loads(MOVING.read_text())
     raw["replicates"] = 15
     raw["axes"]["tracker.name"] = ["ekf"]
+    raw["axes"]["planner.name"] = ["papf", "papf-velocity"]
     spec = parse_spec(raw)
     assert set(spec.raw["axes"]["scenario"]) == {"crossing", "head-on", "overtaking", "mixed"}
     with ProcessPoolExecutor(max_workers=2) as pool:

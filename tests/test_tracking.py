@@ -410,3 +410,21 @@ def test_velocity_aware_planner_predicts_with_the_vehicles_own_speed():
     fast = VelocityAwarePAPF().command(*args, own_speed=2.0).force
     assert fast[0] < slow[0]
     assert VelocityAwarePAPF(speed=2.0).command(*args, own_speed=0.5).force == pytest.approx(fast)
+
+
+def test_risk_sampling_predicts_moving_obstacles_along_its_rollouts():
+    from planning.planners import RiskSampling
+
+    # an obstacle 2 m ahead and 6 m to the right, coming across at 3 m/s: where it is now the
+    # straight heading is admissible, but 2 s from now it would be on the path
+    means, covs = np.array([[2.0, -6.0]]), np.array([np.eye(2) * 0.1])
+    args = (np.zeros(2), 0.0, np.array([40.0, 0.0]), means, covs, np.random.default_rng(0))
+    planner = RiskSampling()
+    static = planner.command(*args)
+    moving = planner.command(*args, velocities=np.array([[0.0, 3.0]]), velocity_covs=np.zeros((1, 2, 2)),
+                             cross_covs=np.zeros((1, 2, 2)), own_speed=1.0)
+    assert static.heading == pytest.approx(0.0)
+    assert abs(moving.heading) > 0.1
+    still = planner.command(*args, velocities=np.zeros((1, 2)), velocity_covs=np.zeros((1, 2, 2)),
+                            cross_covs=np.zeros((1, 2, 2)))
+    assert still.heading == static.heading  # zero velocity is the static case
