@@ -1,5 +1,7 @@
 """Benchmark of one planner step (obstacle estimates in, heading out) for 3 and 30
-obstacles, every registered planner.
+obstacles, every registered planner. Planners that use velocities are handed moving
+obstacles (1 m/s, σ_v = 0.14 m/s, with a position–velocity cross-covariance), as a
+constant-velocity tracker gives them.
 
 Run: ``make bench`` (or ``.venv/bin/python benchmarks/planner_steps.py``).
 """
@@ -19,10 +21,16 @@ def step_time(name, n, calls=400):
     covs = np.tile(np.array([[3.6, 1.2], [1.2, 2.4]]), (n, 1, 1))
     planner = make_planner(name)
     position, goal = np.array([15.0, 12.0]), np.array([30.0, 30.0])
-    planner.command(position, 0.0, goal, means, covs, rng)
+    extra = {}
+    if getattr(planner, "uses_velocity", False):
+        angle = rng.uniform(0, 2 * np.pi, n)
+        extra = dict(velocities=np.stack([np.cos(angle), np.sin(angle)], axis=1),
+                     velocity_covs=np.tile(np.eye(2) * 0.02, (n, 1, 1)),
+                     cross_covs=np.tile(np.eye(2) * 0.05, (n, 1, 1)), own_speed=1.0)
+    planner.command(position, 0.0, goal, means, covs, rng, **extra)
     start = time.perf_counter()
     for _ in range(calls):
-        planner.command(position, 0.0, goal, means, covs, rng)
+        planner.command(position, 0.0, goal, means, covs, rng, **extra)
     return (time.perf_counter() - start) / calls
 
 
