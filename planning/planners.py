@@ -198,14 +198,16 @@ class RiskSampling:
         times = self.horizon * np.arange(1, int(self.horizon_points) + 1) / int(self.horizon_points)
         direction = np.stack([np.cos(headings), np.sin(headings)], axis=-1)
         future = position + _own_speed(self.speed, own_speed) * times[None, :, None] * direction[:, None, :]  # (C, H, 2)
-        if velocities is None and velocity_covs is None and cross_covs is None:
+        motion = velocity_arrays(len(means), velocities, velocity_covs, cross_covs)
+        if not any(a.any() for a in motion):
             ahead, spread = means[None, :, :], covs[None, :]  # static: (1, N, 2), (1, N, 2, 2)
         else:
-            ahead, spread = predict_beliefs(means, covs, *velocity_arrays(len(means), velocities, velocity_covs,
-                                                                          cross_covs), times)
+            ahead, spread = predict_beliefs(means, covs, *motion, times)
             ahead, spread = np.swapaxes(ahead, 0, 1), np.swapaxes(spread, 0, 1)  # (H, N, 2), (H, N, 2, 2)
         rel = ahead[None] - future[:, :, None, :]  # (C, H, N, 2)
-        p = collision_probability(rel, spread[None], self.safety_radius)  # (C, H, N)
+        # one flat batch (the compiled fast path): every (candidate, time, obstacle) case
+        flat_cov = np.broadcast_to(spread[None], rel.shape[:-1] + (2, 2)).reshape(-1, 2, 2)
+        p = collision_probability(rel.reshape(-1, 2), flat_cov, self.safety_radius).reshape(rel.shape[:-1])
         risk = 1.0 - np.prod(1.0 - p, axis=-1).min(axis=-1)  # worst time along each rollout
         admissible = np.flatnonzero(risk <= self.risk_bound)
         best = int(admissible[0]) if admissible.size else int(np.argmin(risk))
