@@ -91,7 +91,9 @@ def test_bad_specs_are_rejected_before_any_run(raw, message):
 
 
 def test_shipped_grids_are_valid():
-    assert load_spec(DEFAULT_GRID).runs == 1120
+    default = load_spec(DEFAULT_GRID)
+    assert default.runs == 1120
+    assert {dict(c.params)["planner.name"] for c in default.cells} == {"papf", "papf-exact", "apf", "risk-sampling"}
     assert load_spec(DEFAULT_GRID.with_name("eta_rs_sweep.toml")).runs == 120
     assert load_spec(DEFAULT_GRID.with_name("turning_limits.toml")).runs == 1600
     assert load_spec(DEFAULT_GRID.with_name("calibration.toml")).steps
