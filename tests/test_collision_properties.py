@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from planning import collision_probability, collision_probability_gradient
@@ -108,8 +108,16 @@ def test_probability_is_a_probability(mu, cov, radius):
 
 @settings(max_examples=100, deadline=None)
 @given(offsets, covariances, radii, st.floats(1.01, 3.0))
+@example(np.zeros(2), _cov(0.5, 0.0546875, 0.0), 5.5, 2.0)  # p = 1 − 4e-28 by rays, 1 − 3e-107 by chords
 def test_probability_grows_with_the_radius(mu, cov, radius, factor):
-    assert collision_probability(mu, cov, radius * factor) >= collision_probability(mu, cov, radius)
+    # exactly so up to the accuracy promised (relative 1e-9; p and q come from different
+    # rules for different radii, so p near 1 may differ by a few ulps the wrong way): p is
+    # checked to 1e-12, and the small complement q = 1 − p to its relative accuracy
+    small, large = radius, radius * factor
+    assert collision_probability(mu, cov, large) >= collision_probability(mu, cov, small) - 1e-12
+    q_small = collision_probability(mu, cov, small, complement=True)
+    q_large = collision_probability(mu, cov, large, complement=True)
+    assert q_large <= q_small * (1 + 1e-9) + 1e-300
 
 
 @settings(max_examples=100, deadline=None)
