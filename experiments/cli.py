@@ -116,7 +116,8 @@ def _grid_run(args) -> int:
         close()
     print(report.line())
     if not args.spec:  # the built-in grid is the main job: its summary, figures and the paper's
-        _grid_summary(argparse.Namespace(dir=str(out), by=None, compare=("papf", "apf"), metric="max_p_any"))
+        _grid_summary(argparse.Namespace(dir=str(out), by=None, compare=("papf", "apf"), column="planner.name",
+                                         metric="max_p_any"))
         _grid_plot(argparse.Namespace(dir=str(out), metric="max_p_any"))
         _paper(argparse.Namespace(out=str(out / "paper"), seeds=20))
     return 0
@@ -139,7 +140,7 @@ def _grid_summary(args) -> int:
     with pd.option_context("display.width", 200, "display.max_columns", 40):
         print(table.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
     if args.compare:
-        column = getattr(args, "column", None) or "planner.name"
+        column = args.column
         if column not in runs.columns:
             raise CommandLineError(f"papf: unknown --column {column!r}; "
                                    f"parameters: {', '.join(c for c in runs.columns if '.' in c)}")

@@ -19,6 +19,14 @@ CONFIDENCE = (0.683, 0.95)  # the paper's α for the solid and dashed ellipses
 SNAPSHOTS_S = (12.0, 20.0)  # Fig. 4b/4c
 
 
+def save_figure(fig, path, dpi=120):
+    """Lay out, write and close ``fig``; returns ``path``."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
 def _ellipse(ax, mean, cov, alpha, **style):
     evals, evecs = np.linalg.eigh(np.asarray(cov))
     scale = np.sqrt(-2.0 * np.log1p(-alpha))  # χ²₂ quantile, radius in σ units
@@ -61,9 +69,7 @@ def potential_field(path: Path, *, mean=(5.0, 7.0), cov=((2.0, 1.0), (1.0, 4.0))
     ax.set(title=r"Fig. 1: $\mu_0=(5,7)$, $\Sigma_0=[2\ 1;1\ 4]$, $R_s=10$ m (white: p = 0.1, 0.5, 0.9)",
            xlabel="x [m]", ylabel="y [m]", aspect="equal")
     ax.title.set_fontsize(9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def _p_q(rel, cov, radius):
@@ -99,9 +105,7 @@ def paths(path: Path, runs, steps, case: str, title: str, *, snapshots=()):
     ax.plot(*scenario.goal, "k*", ms=12)
     ax.set(title=title, xlabel="x [m]", ylabel="y [m]", aspect="equal", xlim=(-3, 34), ylim=(-3, 34))
     ax.legend(loc="lower right", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def probability_over_time(path: Path, runs, steps, case: str, title: str):
@@ -127,9 +131,7 @@ def probability_over_time(path: Path, runs, steps, case: str, title: str):
             ax.plot(s["t"], s["p_any"], label="PAPF" if planner == "papf" else "PAPF, exact gradient (ours)", **style)
     ax.set(title=title, xlabel="t [s]", ylabel="probability of collision", ylim=(0, 1))
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def paper_figures(out: Path, runs, steps) -> list[Path]:

@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from experiments.analysis import mean_interval  # noqa: E402
+from experiments.figures import save_figure  # noqa: E402
 
 
 def _axis_panels(runs):
@@ -40,11 +41,7 @@ def reliability_diagram(steps, runs, out: Path, danger_radius=5.0) -> list[Path]
         ax.set(xlim=(0, 1), ylim=(0, 1), xlabel="predicted p_i", ylabel="frequency of the true obstacle in the danger zone",
                title=f"reliability, tracker {tracker}")
         ax.legend(fontsize=8)
-        fig.tight_layout()
-        path = out / f"reliability_{tracker}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        files.append(path)
+        files.append(save_figure(fig, out / f"reliability_{tracker}.png", dpi=110))
     return files
 
 
@@ -75,11 +72,7 @@ def grid_figures(runs, out: Path, *, metric="max_p_any", steps=None) -> list[Pat
             ax.set(xlabel=axis, ylabel=metric, title=f"{scenario}, tracker {tracker}: {metric} against {axis} (95 % CI)")
             ax.title.set_fontsize(9)
             ax.legend(fontsize=8)
-            fig.tight_layout()
-            path = out / f"{scenario}_{tracker}_{metric}_vs_{axis}.png"
-            fig.savefig(path, dpi=110)
-            plt.close(fig)
-            files.append(path)
+            files.append(save_figure(fig, out / f"{scenario}_{tracker}_{metric}_vs_{axis}.png", dpi=110))
         fig, ax = plt.subplots(figsize=(7, 4))
         labels, means, errors = [], [], []
         for key, group in sub.groupby(["planner.name", "tracker.name"], sort=False):
@@ -90,11 +83,7 @@ def grid_figures(runs, out: Path, *, metric="max_p_any", steps=None) -> list[Pat
         ax.bar(range(len(labels)), means, yerr=np.array(errors).T, capsize=3)
         ax.set_xticks(range(len(labels)), labels, rotation=45, ha="right", fontsize=8)
         ax.set(ylabel=metric, title=f"{scenario}: {metric} by planner / tracker (95 % CI)")
-        fig.tight_layout()
-        path = out / f"{scenario}_{metric}_by_stage.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        files.append(path)
+        files.append(save_figure(fig, out / f"{scenario}_{metric}_by_stage.png", dpi=110))
     if steps is not None and len(steps):
         files += reliability_diagram(steps, ok, out)
     return files

@@ -48,6 +48,16 @@ class Planner(Protocol):
 _NO_OBSTACLES = np.zeros(0)
 
 
+def _check_look_ahead(planner) -> None:
+    """The parameters every look-ahead planner has: R_s, horizon, its points, and speed."""
+    check_positive(planner.safety_radius, "safety_radius")
+    check_positive(planner.horizon, "horizon")
+    if int(planner.horizon_points) != planner.horizon_points or planner.horizon_points < 1:
+        raise ValueError(f"horizon_points must be a positive integer, got {planner.horizon_points!r}")
+    if planner.speed is not None:
+        check_positive(planner.speed, "speed")
+
+
 def _own_speed(configured, reported) -> float:
     """The vehicle speed a look-ahead assumes: the configured one, else the one the episode
     reports, else 1 m/s (eq. 5's u)."""
@@ -176,12 +186,7 @@ class RiskSampling:
     def __post_init__(self):
         if int(self.candidates) != self.candidates or self.candidates < 3:
             raise ValueError(f"candidates must be an integer >= 3, got {self.candidates!r}")
-        if int(self.horizon_points) != self.horizon_points or self.horizon_points < 1:
-            raise ValueError(f"horizon_points must be a positive integer, got {self.horizon_points!r}")
-        check_positive(self.horizon, "horizon")
-        check_positive(self.safety_radius, "safety_radius")
-        if self.speed is not None:
-            check_positive(self.speed, "speed")
+        _check_look_ahead(self)
         if not 0 < self.risk_bound < 1:
             raise ValueError(f"risk_bound must be in (0, 1), got {self.risk_bound!r}")
 
@@ -258,12 +263,7 @@ class VelocityAwarePAPF:
     def __post_init__(self):
         check_positive(self.epsilon, "epsilon")
         check_positive(self.eta_p, "eta_p")
-        check_positive(self.safety_radius, "safety_radius")
-        check_positive(self.horizon, "horizon")
-        if self.speed is not None:
-            check_positive(self.speed, "speed")
-        if int(self.horizon_points) != self.horizon_points or self.horizon_points < 1:
-            raise ValueError(f"horizon_points must be a positive integer, got {self.horizon_points!r}")
+        _check_look_ahead(self)
 
     def command(self, position, heading, goal, means, covs, rng, velocities=None, velocity_covs=None,
                 cross_covs=None, own_speed=None):
