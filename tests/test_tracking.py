@@ -334,6 +334,23 @@ def test_moving_obstacles_move_and_are_tracked_with_velocity():
     assert np.any(est.state_covs[0, :2, 2:] != 0)  # position and velocity are correlated
 
 
+@pytest.mark.parametrize("filter_name", ["ekf", "ukf"])
+def test_both_filters_track_position_and_velocity_with_the_constant_velocity_model(filter_name):
+    scenario = get_scenario("crossing")
+    tracker = make_tracker(filter_name, model="constant-velocity")
+    episode = run_episode(scenario, ProbabilisticAPF(), seed=4, tracker=tracker, max_steps=250)
+    steps = episode.steps
+    true_velocity = np.array([steps["truth_x_1"].iloc[-1] - steps["truth_x_1"].iloc[-2],
+                              steps["truth_y_1"].iloc[-1] - steps["truth_y_1"].iloc[-2]]) / 0.1
+    est = tracker.estimates()
+    truth = steps[["truth_x_1", "truth_y_1"]].iloc[-1].to_numpy()
+    track = int(np.argmin(np.hypot(*(est.means - truth).T)))  # the track on the obstacle (not clutter)
+    assert np.hypot(*(est.means[track] - truth)) < 1.0
+    assert np.hypot(*(est.velocities[track] - true_velocity)) < 0.5
+    assert est.state_covs.shape == (len(est), 4, 4)
+    assert np.all(np.linalg.eigvalsh(est.state_covs[track]) > 0)
+
+
 def test_oracle_carries_the_prior_forward():
     tracker = make_tracker("oracle")
     scenario = get_scenario("head-on")
