@@ -17,7 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from pipeline import get_scenario, run_episode  # noqa: E402
 from planning import collision_probability  # noqa: E402
-from planning.chords import chord_probability  # noqa: E402
+from planning.general import probability_of_all  # noqa: E402
 from planning.planners import ProbabilisticAPF  # noqa: E402
 from references import random_cases, rotated_covariances  # noqa: E402
 
@@ -48,6 +48,38 @@ def planner_cases(rng, n):
     return mu, cov, radius
 
 
+def tracked_cases(rng, n):
+    """Where a converged tracker puts the planner: R/σ_minor from 1e3 to 1e4, condition
+    numbers 1 to 1e6, the vehicle within 8 σ_major of the danger circle's edge (the
+    regime in which the earlier code returned wrong values)."""
+    radius = rng.uniform(2.0, 10.0, n)
+    sa = radius / 10 ** rng.uniform(3, 4, n)
+    sb = sa * np.sqrt(10 ** rng.uniform(0, 6, n))
+    cov = rotated_covariances(sa, sb, rng.uniform(0, np.pi, n))
+    distance = np.abs(radius + rng.uniform(-8, 8, n) * np.minimum(sb, 0.1 * radius))
+    bearing = rng.uniform(0, 2 * np.pi, n)
+    mu = np.stack([distance * np.cos(bearing), distance * np.sin(bearing)], axis=-1)
+    return mu, cov, radius
+
+
+def slowest_case(mu, cov, radius, sample=2000):
+    """The slowest single-case call over ``sample`` cases [s] (each the best of 3)."""
+    worst = 0.0
+    for i in range(min(sample, len(radius))):
+        m, c, r = mu[i:i + 1], cov[i:i + 1], radius[i:i + 1]
+        collision_probability(m, c, r)
+        worst = max(worst, best_of(lambda: collision_probability(m, c, r), repeat=3))
+    return worst
+
+
+def peak_memory_mib(fn):
+    """Peak resident memory [MiB] of this process after ``fn``."""
+    import resource
+
+    fn()
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
 def dblquad_probability(mu, cov, radius):
     """Eq. (12) as printed, by scipy.integrate.dblquad in polar coordinates."""
     inv = np.linalg.inv(cov)
@@ -64,7 +96,7 @@ def throughput(label, mu, cov, radius):
     collision_probability(mu[:10], cov[:10], radius[:10])  # compile / warm up
     seconds = best_of(lambda: collision_probability(mu, cov, radius))
     p = collision_probability(mu, cov, radius)
-    ref = chord_probability(mu, cov, radius, False)
+    ref = probability_of_all(mu, cov, radius, False)
     keep = (ref >= 1e-12) & (ref <= 1 - 1e-9)
     err = np.max(np.abs(p[keep] / ref[keep] - 1))
     print(f"{label:<34s} {len(radius) / seconds:12.3g} evaluations/s   max rel. difference "
@@ -81,6 +113,14 @@ def main():
     rate_planner = throughput("planner cases", *planner)
     throughput("mixed: 90 % planner, 10 % domain", *mixed)
     throughput("accuracy domain (hard cases)", *domain)
+    tracked = tracked_cases(rng, 20_000)
+    before = peak_memory_mib(lambda: None)
+    rate = len(tracked[2]) / best_of(lambda: collision_probability(*tracked), repeat=3)
+    after = peak_memory_mib(lambda: collision_probability(*tracked))
+    inputs = sum(a.nbytes for a in tracked) / 2**20
+    print(f"{'tracked regime (R/σ 1e3-1e4, cond to 1e6, near the edge)':<34s} {rate:12.3g} evaluations/s   "
+          f"slowest single case {slowest_case(*tracked) * 1e3:.3f} ms (of 2,000); peak memory "
+          f"+{max(after - before, 0):.0f} MiB for {inputs:.1f} MiB of inputs")
 
     sample = 20
     mu, cov, radius = (a[:sample] for a in planner)

@@ -12,8 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from planning import rays
-from planning.chords import chord_gradient, chord_probability
+from planning import general, rays
 from planning.validation import check_batch, check_covariance, check_radius, check_vectors
 
 
@@ -44,6 +43,21 @@ def _prepare(mu_rel, cov, radius):
     return shape, mu, cov, radius
 
 
+def _raise_outside(status, mu, cov, radius):
+    """ValueError for the first case the general method could not certify."""
+    i = int(np.flatnonzero(status)[0])
+    if status[i] == general.OUTSIDE_DOMAIN:
+        sa = float(np.sqrt(np.linalg.eigvalsh(cov[i])[0]))
+        span = (float(np.hypot(*mu[i])) + float(radius[i])) / sa
+        raise ValueError(
+            f"eq. (12) is certified for (|mu_rel| + radius)/sigma_minor <= {general.MAX_SPAN:g}; "
+            f"case {i} has {span:.3g} (|mu_rel| = {np.hypot(*mu[i]):.6g}, radius = {radius[i]:.6g}, "
+            f"sigma_minor = {sa:.3g}) and is not in the far field, where p is exactly 0 or 1"
+        )
+    raise ValueError(f"eq. (12) did not converge for case {i} (mu_rel = {mu[i].tolist()}, "
+                     f"cov = {cov[i].tolist()}, radius = {radius[i]!r})")
+
+
 def _probability(mu, cov, radius, complement):
     """p (or q) for flat validated inputs (n, 2), (n, 2, 2), (n,)."""
     value = np.empty(radius.shape[0])
@@ -51,7 +65,10 @@ def _probability(mu, cov, radius, complement):
     rays.probability(mu, cov, radius, complement, value, certified)
     if not certified.all():
         rows = np.flatnonzero(~certified)
-        value[rows] = np.clip(chord_probability(mu[rows], cov[rows], radius[rows], complement), 0.0, 1.0)
+        status = np.zeros(radius.shape[0], dtype=np.int8)
+        general.probability(mu, cov, radius, complement, rows, value, status)
+        if status.any():
+            _raise_outside(status, mu, cov, radius)
     return value
 
 
@@ -61,7 +78,10 @@ def _gradient(mu, cov, radius):
     rays.gradient(mu, cov, radius, grad, certified)
     if not certified.all():
         rows = np.flatnonzero(~certified)
-        grad[rows] = chord_gradient(mu[rows], cov[rows], radius[rows])
+        status = np.zeros(radius.shape[0], dtype=np.int8)
+        general.gradient(mu, cov, radius, rows, grad, status)
+        if status.any():
+            _raise_outside(status, mu, cov, radius)
     return grad
 
 

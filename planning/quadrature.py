@@ -1,16 +1,21 @@
-"""Vectorised adaptive Gauss–Kronrod quadrature over many independent integrals at once.
+"""Adaptive Gauss–Kronrod quadrature of one integral over given break points, compiled.
 
-Each case (one obstacle, one vehicle position) has its own interval; the integrand is
-evaluated for all open sub-intervals of all cases in one array operation per level, and a
-sub-interval is halved only where its Gauss/Kronrod pair disagrees.
+The integrand is one of :mod:`planning.integrands`, chosen by ``kind`` (up to three
+components integrated together, e.g. a gradient and the mass it is judged against). The
+interval with the largest error is halved until the summed error estimate is below the
+tolerance, as QUADPACK's QAG does; the number of sub-intervals is bounded, so the time
+and memory of one integral are too.
 """
 
 from __future__ import annotations
 
 from functools import lru_cache
 
+import numba
 import numpy as np
 from numpy.polynomial import legendre
+
+from planning.integrands import integrand
 
 
 @lru_cache(maxsize=None)
@@ -50,91 +55,84 @@ def kronrod_rule(n: int = 7) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return nodes, wk, wg
 
 
-def adaptive_gauss_kronrod(fun, lo, hi, *, rtol, atol, floor=None, order=7, exponent=1.0,
-                           max_levels=30, give_up=False):
-    """Integrate ``fun`` over ``[lo[i], hi[i]]`` for every case ``i``.
+_NODES, _WK, _WG = kronrod_rule(7)
+MAX_INTERVALS = 200
 
-    Parameters
-    ----------
-    fun : callable(case, x) -> (k, m, q) array
-        ``case`` is an (m,) integer array of case indices, ``x`` an (m, q) array of
-        abscissae (or (1, q) when every case shares its interval); it returns k
-        integrand components at those points.
-    lo, hi : (n,) arrays
-        The interval of each case (``lo == hi`` gives an integral of zero).
-    rtol : float
-        A sub-interval is accepted when, for every component, its Gauss/Kronrod
-        difference is at most ``rtol`` times the case's current estimate of that
-        component, times the fraction of the case's interval it covers, plus ``atol``
-        (a (k, n) array or scalar, scaled the same way).
-    floor : (k, n) array, optional
-        Adds ``floor[j] * |estimate of component 0|`` to component j's scale, so that a
-        component that is zero by symmetry is judged against the size of the first.
-    order : int
-        Gauss order n of the (n, 2n+1) pair.
-    exponent : float
-        The error of the Kronrod value is taken as scale·(|K − G|/scale)^exponent: the
-        Kronrod rule converges faster than the Gauss rule it is compared with (QUADPACK
-        uses 1.5).
-    max_levels : int
-        Number of halvings allowed.
-    give_up : bool
-        If true, sub-intervals still unconverged after ``max_levels`` are reported in the
-        returned mask instead of accepted.
 
-    Returns
-    -------
-    values : (k, n) array of Kronrod estimates
-    converged : (n,) bool array (all true unless ``give_up``)
+@numba.njit(cache=True)
+def _rule(kind, params, a, b):
+    """Kronrod estimates of the three components on [a, b] and the Gauss–Kronrod
+    differences."""
+    half = 0.5 * (b - a)
+    mid = 0.5 * (a + b)
+    k0 = k1 = k2 = g0 = g1 = g2 = 0.0
+    for i in range(_NODES.shape[0]):
+        v0, v1, v2 = integrand(kind, mid + half * _NODES[i], params)
+        k0 += _WK[i] * v0
+        k1 += _WK[i] * v1
+        k2 += _WK[i] * v2
+        g0 += _WG[i] * v0
+        g1 += _WG[i] * v1
+        g2 += _WG[i] * v2
+    return half * k0, half * k1, half * k2, abs(half * (k0 - g0)), abs(half * (k1 - g1)), abs(half * (k2 - g2))
+
+
+@numba.njit(cache=True)
+def adaptive(kind, params, breaks, count, rtol, floor):
+    """∫ f over [breaks[0], breaks[count − 1]], split at every break point.
+
+    Components 0 and 1 are judged together against |I0| + |I1| + floor·|I2|, component 2
+    against |I2|; the sum over sub-intervals of the Gauss–Kronrod differences, so scaled,
+    must be below ``rtol``, or the sub-intervals run out (``MAX_INTERVALS``). Returns
+    (I0, I1, I2, error): the error is that sum, an overestimate for smooth integrands
+    (it is the error of the Gauss rule, not of the Kronrod value returned).
     """
-    nodes, wk, wg = kronrod_rule(order)
-    n = lo.shape[0]
-    width = hi - lo
-    safe_width = np.where(width > 0, width, 1.0)
-    case = np.arange(n)
-    a, b = lo, hi
-    done = None
-    converged = np.ones(n, dtype=bool)
-    uniform = n > 0 and lo.min() == lo.max() and hi.min() == hi.max()
-    for level in range(max_levels):
-        half = 0.5 * (b - a)
-        mid = 0.5 * (b + a)
-        if level == 0 and uniform:
-            x = (mid[:1, None] + half[:1, None] * nodes)  # one row serves every case
-        else:
-            x = mid[:, None] + half[:, None] * nodes
-        f = fun(case, x)
-        k = f.shape[0]
-        kr = half * (f @ wk)
-        err = np.abs(kr - half * (f @ wg))
-        if done is None:
-            done = np.zeros((k, n))
-            atol = np.broadcast_to(np.asarray(atol, dtype=float), (k, n))
-        level_sum = np.stack([np.bincount(case, kr[j], minlength=n) for j in range(k)])
-        estimate = done + level_sum
-        scale = np.abs(estimate)
-        if floor is not None:
-            scale = scale + floor * scale[0]
-        frac = (b - a) / safe_width[case]
-        bound = (rtol * scale[:, case] + atol[:, case]) * frac
-        if exponent != 1.0:
-            s = scale[:, case]
-            err = s * (err / np.where(s > 0, s, 1.0)) ** exponent
-        ok = np.all(err <= bound, axis=0)
-        last = level == max_levels - 1
-        if last and not give_up:
-            ok[:] = True
-        if ok.all():
-            return estimate, converged
-        if last:
-            converged[case[~ok]] = False
-            ok[:] = True
-        for j in range(k):
-            done[j] += np.bincount(case[ok], kr[j, ok], minlength=n)
-        if last:
-            return done, converged
-        bad = ~ok
-        case, a, m, b = case[bad], a[bad], mid[bad], b[bad]
-        case = np.concatenate([case, case])
-        a, b = np.concatenate([a, m]), np.concatenate([m, b])
-    return done, converged
+    a = np.empty(MAX_INTERVALS)
+    b = np.empty(MAX_INTERVALS)
+    val = np.empty((MAX_INTERVALS, 3))
+    err = np.empty((MAX_INTERVALS, 3))
+    n = 0
+    for j in range(count - 1):
+        if breaks[j + 1] > breaks[j] and n < MAX_INTERVALS:
+            a[n], b[n] = breaks[j], breaks[j + 1]
+            r = _rule(kind, params, a[n], b[n])
+            val[n, 0], val[n, 1], val[n, 2] = r[0], r[1], r[2]
+            err[n, 0], err[n, 1], err[n, 2] = r[3], r[4], r[5]
+            n += 1
+    while True:
+        t0 = t1 = t2 = 0.0
+        for i in range(n):
+            t0 += val[i, 0]
+            t1 += val[i, 1]
+            t2 += val[i, 2]
+        scale01 = abs(t0) + abs(t1) + floor * abs(t2)
+        scale2 = abs(t2)
+        worst, total = -1, 0.0
+        worst_err = -1.0
+        for i in range(n):
+            e = 0.0
+            if scale01 > 0.0:
+                e += max(err[i, 0], err[i, 1]) / scale01
+            if scale2 > 0.0:
+                e += err[i, 2] / scale2
+            total += e
+            if e > worst_err:
+                worst, worst_err = i, e
+        if total <= rtol or worst < 0:
+            return t0, t1, t2, total
+        if n + 1 > MAX_INTERVALS:
+            return t0, t1, t2, total
+        lo, hi = a[worst], b[worst]
+        mid = 0.5 * (lo + hi)
+        if not (lo < mid < hi):  # the interval cannot be halved in floating point
+            err[worst, 0] = err[worst, 1] = err[worst, 2] = 0.0
+            continue
+        r = _rule(kind, params, lo, mid)
+        s = _rule(kind, params, mid, hi)
+        b[worst] = mid
+        val[worst, 0], val[worst, 1], val[worst, 2] = r[0], r[1], r[2]
+        err[worst, 0], err[worst, 1], err[worst, 2] = r[3], r[4], r[5]
+        a[n], b[n] = mid, hi
+        val[n, 0], val[n, 1], val[n, 2] = s[0], s[1], s[2]
+        err[n, 0], err[n, 1], err[n, 2] = s[3], s[4], s[5]
+        n += 1

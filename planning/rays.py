@@ -40,6 +40,10 @@ MAX_CONDITION = 50.0
 # sees nothing at every node would certify a zero.
 MAX_RADIUS_RATIO = 200.0
 MAX_CIRCLE_RATIO = 20.0
+# Smallest R/σ_minor for the ray rules, and the range of λ_max in which no product of the
+# kernels over- or underflows; everything else goes to the general method, which rescales.
+MIN_RADIUS_RATIO = 1e-3
+MIN_SCALE, MAX_SCALE = 1e-100, 1e100
 # Accept a trapezoid sum when its extrapolated error is below RTOL (relative) and its
 # difference from the halved rule below SANITY (see ``_converged``).
 RTOL = 1e-11
@@ -215,7 +219,9 @@ def probability(mu, cov, radius, complement, out, certified):
             certified[i] = True
             continue
         lam_min = det / lam_max
-        if lam_max * lam_max > MAX_CONDITION * det or R * R > MAX_RADIUS_RATIO**2 * lam_min:
+        if (not (MIN_SCALE < lam_max < MAX_SCALE and det > MIN_SCALE * lam_max)
+                or lam_max * lam_max > MAX_CONDITION * det or R * R > MAX_RADIUS_RATIO**2 * lam_min
+                or R * R < MIN_RADIUS_RATIO**2 * lam_min):
             certified[i] = False
             continue
         inside = mx * mx + my * my < R * R
@@ -264,9 +270,12 @@ def gradient(mu, cov, radius, out, certified):
     for i in range(radius.shape[0]):
         sxx, sxy, syy = cov[i, 0, 0], cov[i, 0, 1], cov[i, 1, 1]
         det = sxx * syy - sxy * sxy
-        a, b, c = 0.5 * syy / det, -sxy / det, 0.5 * sxx / det
         R = radius[i]
         lam_max = 0.5 * (sxx + syy) + math.hypot(0.5 * (sxx - syy), sxy)
+        if not (MIN_SCALE < lam_max < MAX_SCALE and det > MIN_SCALE * lam_max):
+            certified[i] = False
+            continue
+        a, b, c = 0.5 * syy / det, -sxy / det, 0.5 * sxx / det
         mx, my = mu[i, 0], mu[i, 1]
         gap = math.hypot(mx, my) - R
         if gap * gap > 2.0 * lam_max * (FAR_EXPONENT + math.log(max(R / math.sqrt(det), 1.0))):
@@ -274,7 +283,8 @@ def gradient(mu, cov, radius, out, certified):
             out[i, 1] = 0.0
             certified[i] = True
             continue
-        if R * R * lam_max > MAX_CIRCLE_RATIO**2 * det:  # R > 20 σ_minor
+        if (R * R * lam_max > MAX_CIRCLE_RATIO**2 * det  # R > 20 σ_minor
+                or R * R * lam_max < MIN_RADIUS_RATIO**2 * det):
             certified[i] = False
             continue
         n = 32

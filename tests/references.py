@@ -78,3 +78,98 @@ def random_cases(rng: np.random.Generator, n: int, *, max_condition=1e4, radius_
     spread = rng.choice([0.0, 0.3, 1.0, 3.0], size=(n, 1))
     mu = rng.normal(size=(n, 2)) * spread * np.maximum(radius, sb)[:, None]
     return mu, cov, radius
+
+
+def _mp_integral(f, points, rel=1e-13):
+    """∫ f over the sorted ``points``, each piece by mpmath's tanh-sinh rule and halved
+    until the halves agree with the whole: a feature inside a piece that the rule's nodes
+    step over shows up as a disagreement."""
+    import mpmath
+
+    pieces = [(points[i], points[i + 1]) for i in range(len(points) - 1)]
+    values = [mpmath.quad(f, [a, b]) for a, b in pieces]
+    scale = abs(sum(values)) or mpmath.mpf(1)
+    total = mpmath.mpf(0)
+    stack = list(zip(pieces, values, [0] * len(pieces)))
+    while stack:
+        (a, b), whole, depth = stack.pop()
+        m = (a + b) / 2
+        left, right = mpmath.quad(f, [a, m]), mpmath.quad(f, [m, b])
+        if abs(left + right - whole) <= rel * scale or depth >= 40:
+            total += left + right
+        else:
+            stack += [((a, m), left, depth + 1), ((m, b), right, depth + 1)]
+    return total
+
+
+def mp_isotropic_probability(mu, sigma: float, radius: float, *, complement=False, dps=20) -> float:
+    """p (or q) for Σ = σ² I at ``dps`` digits from the exact float inputs: the radial
+    form of the noncentral χ² with 2 degrees of freedom, ∫ x e^{−(x−a)²/2} e^{−ax} I₀(ax) dx
+    (a = |μ|/σ), split around the density's peak and the radius."""
+    import mpmath
+
+    with mpmath.workdps(dps):
+        mx, my = (mpmath.mpf(float(v)) for v in mu)
+        s, R = mpmath.mpf(float(sigma)), mpmath.mpf(float(radius))
+        a, b = mpmath.sqrt(mx * mx + my * my) / s, R / s
+
+        def f(x):
+            if a == 0:
+                return x * mpmath.exp(-x * x / 2)
+            return x * mpmath.exp(-(x - a) ** 2 / 2 - a * x) * mpmath.besseli(0, a * x)
+
+        lo, hi = (mpmath.mpf(0), b) if not complement else (b, max(a, b) + 60)
+        points = {lo, hi}
+        for centre in (a, b):
+            for k in (0, 2, 8, 32):
+                for v in (centre - k, centre + k):
+                    if lo < v < hi:
+                        points.add(v)
+        return float(_mp_integral(f, sorted(points)))
+
+
+def mp_major_axis_probability(mu, cov, radius, *, complement=False, dps=30) -> float:
+    """p (or q) at ``dps`` digits from the exact float inputs, integrating along the
+    *major* axis with the probability across each chord (along the minor axis) in closed
+    form, split at geometrically graded points around where that probability steps (the
+    chord's half-length equals |d_a|), around the ends ±R and around the major-axis mean.
+
+    The project integrates along the minor axis and around the circle; this reference
+    shares neither, and it works on the eigen-decomposition of the exact entries.
+    """
+    import mpmath
+
+    with mpmath.workdps(dps):
+        sxx, sxy, syy = (mpmath.mpf(float(v)) for v in (cov[0][0], cov[0][1], cov[1][1]))
+        mx, my = (mpmath.mpf(float(v)) for v in mu)
+        R = mpmath.mpf(float(radius))
+        half = mpmath.sqrt(((sxx - syy) / 2) ** 2 + sxy * sxy)
+        lam_max, lam_min = (sxx + syy) / 2 + half, (sxx * syy - sxy * sxy) / ((sxx + syy) / 2 + half)
+        angle = mpmath.atan2(2 * sxy, sxx - syy) / 2
+        ub = (mpmath.cos(angle), mpmath.sin(angle))
+        ua = (-ub[1], ub[0])
+        sa, sb = mpmath.sqrt(lam_min), mpmath.sqrt(lam_max)
+        da, db = abs(mx * ua[0] + my * ua[1]), mx * ub[0] + my * ub[1]
+
+        def f(u):
+            h = mpmath.sqrt(max(R * R - u * u, 0))
+            upper, lower = (h - da) / sa, (-h - da) / sa
+            across = (mpmath.ncdf(-upper) + mpmath.ncdf(lower)) if complement else (mpmath.ncdf(upper) - mpmath.ncdf(lower))
+            return mpmath.npdf(u, db, sb) * across
+
+        # (centre, scale): the major-axis mean, where the chord probability steps, the ends
+        centres = [(db, sb), (-R, sa), (R, sa)]
+        if da < R:
+            edge = mpmath.sqrt(R * R - da * da)
+            step = sa * max(da, sa) / max(edge, sa)  # the step's width along the major axis
+            centres += [(-edge, step), (edge, step)]
+        points = {-R, R}
+        for c, scale in centres:  # graded coarsely: _mp_integral halves where a piece needs it
+            for k in range(-6, 3):
+                for v in (c - scale * mpmath.mpf(16) ** k, c + scale * mpmath.mpf(16) ** k):
+                    if -R < v < R:
+                        points.add(v)
+        value = _mp_integral(f, sorted(points))
+        if complement:
+            value += mpmath.ncdf((-R - db) / sb) + mpmath.ncdf((db - R) / sb)
+        return float(value)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from planning import collision_probability
-from planning.chords import chord_probability
+from planning.general import probability_of_all
 from planning.collision import _prepare
 from references import (
     isotropic_probability,
@@ -141,14 +141,15 @@ def test_monte_carlo_within_four_standard_errors(mu, cov, radius):
 
 @pytest.mark.statistical
 def test_fast_path_and_chord_method_agree_on_a_large_sample():
-    # two independent formulations (rays from the mean; chords along the minor axis) over
+    # two independent formulations (rays from the mean; the general method: chords along the
+    # minor axis, and the contour for q near 1) over
     # 2e5 cases of the whole domain; every case the fast path certifies must agree
     rng = np.random.default_rng(11)
     _, mu, cov, radius = _prepare(*random_cases(rng, 200_000))
     for complement in (False, True):
         fast = collision_probability(mu, cov, radius, complement=complement)
-        chord = chord_probability(mu, cov, radius, complement)
-        p = chord if not complement else chord_probability(mu, cov, radius, False)
+        chord = probability_of_all(mu, cov, radius, complement)
+        p = chord if not complement else probability_of_all(mu, cov, radius, False)
         keep = in_domain(p)
         rel = np.abs(fast[keep] / chord[keep] - 1)
         assert rel.max() <= RTOL, np.sort(rel)[-5:]

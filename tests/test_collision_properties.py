@@ -8,7 +8,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from planning import collision_probability, collision_probability_gradient
-from planning.chords import chord_gradient
+from planning.general import gradient_of_all
 from planning.collision import _prepare
 from references import random_cases
 
@@ -58,13 +58,13 @@ def test_gradient_is_zero_at_zero_offset():
 
 
 @pytest.mark.statistical
-def test_boundary_gradient_agrees_with_the_chord_derivative():
-    # two formulations of ∇p: the circle integral (fast path) and the derivative of the
-    # minor-axis integral with respect to the offsets
+def test_fast_gradient_agrees_with_the_general_method():
+    # two computations of ∇p: the circle integral by the trapezoid rule (fast path) and by
+    # adaptive Gauss–Kronrod over the windows around the density's peaks on the circle
     rng = np.random.default_rng(3)
     _, mu, cov, radius = _prepare(*random_cases(rng, 20_000))
     p, fast = collision_probability_gradient(mu, cov, radius, with_probability=True)
-    chord = chord_gradient(mu, cov, radius)
+    chord = gradient_of_all(mu, cov, radius)
     keep = p > 1e-12
     scale = np.linalg.norm(chord, axis=1) + 1e-3 * p / np.sqrt(np.linalg.eigvalsh(cov)[:, 1]) + 1e-300
     err = np.linalg.norm(fast - chord, axis=1) / scale

@@ -1,0 +1,242 @@
+"""q = 1 − p of eq. (12) and the gradient ∇p as integrals around the danger circle; compiled.
+
+On the circle x(θ) = R(cos θ, sin θ) (eigenframe of Σ, mean d = (d_a, d_b)) let
+F(θ) = (x − d)ᵀΣ⁻¹(x − d), the squared Mahalanobis distance of the boundary point. Both
+integrals have the density on the circle, e^{−F/2}, as their only sharp factor:
+
+    ∇_p p = R/(2π√|Σ|) ∮ e^{−F/2} u(θ) dθ                      (Leibniz rule)
+    q     = R/(2π√|Σ|) ∮ e^{−F/2} (R − d·u(θ)) / F dθ           (mean inside the disk)
+
+The second is the ray form (rays from the mean, radial part in closed form) written on
+the boundary: along the ray through x(θ) the mass beyond x is e^{−F/2}/(2π√|Σ| k) with
+k = eᵀΣ⁻¹e, and dψ = R (R − d·u)/|x − d|² dθ; every term is positive, so q keeps its
+relative accuracy however small it is.
+
+F is a trigonometric polynomial of degree two, so it has at most four critical points
+on the circle (two minima at most); they are the roots of Eberly's secular equation for
+the distance from a point to an ellipse (the circle in whitened coordinates), each found
+by bisection on a branch where that equation is monotone. Between consecutive critical
+points F is monotone, so the set where e^{−F/2} is within e^{−DROP} of its maximum is
+found exactly by bisection, and graded break points (where the density has fallen by
+e^{−1}, e^{−4}, e^{−16}, e^{−64}) let adaptive Gauss–Kronrod see a peak however narrow.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from planning.integrands import COMPLEMENT, GRADIENT
+from planning.quadrature import adaptive
+
+DROP = 70.0
+RTOL = 1e-11
+ACCEPT = 1e-10  # see planning.chords.ACCEPT
+_TWO_PI = 2.0 * math.pi
+
+
+@numba.njit(cache=True)
+def mahalanobis(theta, R, sa, sb, da, db):
+    """F(θ): squared Mahalanobis distance of the boundary point at angle θ."""
+    za = (R * math.cos(theta) - da) / sa
+    zb = (R * math.sin(theta) - db) / sb
+    return za * za + zb * zb
+
+
+@numba.njit(cache=True)
+def _secular(branch, x, A, B):
+    """Eberly's secular function on one branch, decreasing in x on the root's bracket."""
+    if branch == 0:  # nearest point, first quadrant
+        return (A / (1.0 + x)) ** 2 + (B / x) ** 2 - 1.0
+    if branch == 1:  # farthest point, third quadrant
+        return (A / x) ** 2 + (B / (1.0 + x)) ** 2 - 1.0
+    if branch == 2:  # fourth quadrant, x = τ
+        return (A / (1.0 - x)) ** 2 + (B / x) ** 2 - 1.0
+    return (A / x) ** 2 + (B / (1.0 - x)) ** 2 - 1.0  # fourth quadrant, x = 1 − τ
+
+
+@numba.njit(cache=True)
+def _root(branch, lo, hi, A, B):
+    """Geometric bisection for the root in [lo, hi] (0 < lo ≤ hi), the function ≥ 0 at lo."""
+    for _ in range(300):
+        mid = math.sqrt(lo) * math.sqrt(hi)
+        if not (lo < mid < hi):
+            break
+        if _secular(branch, mid, A, B) > 0.0:
+            lo = mid
+        else:
+            hi = mid
+    return math.sqrt(lo) * math.sqrt(hi)
+
+
+@numba.njit(cache=True)
+def critical_angles(R, sa, sb, da, db, gap, out):
+    """Write candidate angles into ``out``: every critical point of F on the circle, and
+    the four axis points; returns how many. ``gap`` is 1 − σ_a²/σ_b²."""
+    n = 0
+    for k in range(4):
+        out[n] = 0.5 * math.pi * k
+        n += 1
+    sign_a = -1.0 if da < 0.0 else 1.0
+    sign_b = -1.0 if db < 0.0 else 1.0
+    if gap <= 0.0:  # isotropic: F depends on the angle to the mean only
+        if da != 0.0 or db != 0.0:
+            out[n] = math.atan2(db, da)
+            out[n + 1] = out[n] + math.pi
+            n += 2
+        return n
+    rho = 1.0 - gap
+    A = abs(da) / (R * gap)
+    B = rho * abs(db) / (R * gap)
+    cs = np.empty((6, 2))  # (cos θ, sin θ) in the frame reflected to d_a, d_b ≥ 0
+    m = 0
+    if B > 0.0:
+        v = _root(0, B, max(B, math.hypot(A, B)), A, B)
+        cs[m, 0], cs[m, 1] = A / (1.0 + v), B / v
+        m += 1
+    elif A > 1.0:
+        cs[m, 0], cs[m, 1] = 1.0, 0.0
+        m += 1
+    else:  # on the minor axis inside the evolute: a symmetric pair of minima
+        cs[m, 0], cs[m, 1] = A, math.sqrt(max(0.0, 1.0 - A * A))
+        cs[m + 1, 0], cs[m + 1, 1] = A, -cs[m, 1]
+        m += 2
+    if A > 0.0:
+        w = _root(1, A, max(A, math.hypot(A, B)), A, B)
+        cs[m, 0], cs[m, 1] = -A / w, -B / (1.0 + w)
+        m += 1
+    elif B > 1.0:
+        cs[m, 0], cs[m, 1] = 0.0, -1.0
+        m += 1
+    else:
+        cs[m, 0], cs[m, 1] = math.sqrt(max(0.0, 1.0 - B * B)), -B
+        cs[m + 1, 0], cs[m + 1, 1] = -cs[m, 0], -B
+        m += 2
+    if A > 0.0 and B > 0.0:
+        a3, b3 = A ** (2.0 / 3.0), B ** (2.0 / 3.0)
+        if a3 + b3 < 1.0:  # inside the astroid: a second minimum and a maximum
+            tau_m = b3 / (a3 + b3)
+            sig_m = a3 / (a3 + b3)
+            if B < tau_m:
+                tau = _root(2, B, tau_m, A, B)
+                cs[m, 0], cs[m, 1] = A / (1.0 - tau), -B / tau
+                m += 1
+            if A < sig_m:
+                sig = _root(3, A, sig_m, A, B)
+                cs[m, 0], cs[m, 1] = A / sig, -B / (1.0 - sig)
+                m += 1
+    for j in range(m):
+        out[n] = math.atan2(sign_b * cs[j, 1], sign_a * cs[j, 0])
+        n += 1
+    return n
+
+
+@numba.njit(cache=True)
+def _level_point(inside, outside, level, R, sa, sb, da, db):
+    """Bisection for F = level between ``inside`` (F ≤ level) and ``outside`` (F > level),
+    on a stretch where F is monotone."""
+    for _ in range(100):
+        mid = 0.5 * (inside + outside)
+        if mid == inside or mid == outside:
+            break
+        if mahalanobis(mid, R, sa, sb, da, db) <= level:
+            inside = mid
+        else:
+            outside = mid
+    return outside
+
+
+@numba.njit(cache=True)
+def _integrate(which, R, sa, sb, da, db, gap):
+    """∮ of the q (which = 0) or gradient (which = 1) integrand over the windows where
+    e^{−(F − F_min)/2} ≥ e^{−DROP}; returns (I0, I1, F_min, converged)."""
+    angles = np.empty(16)
+    n = critical_angles(R, sa, sb, da, db, gap, angles)
+    for j in range(n):
+        angles[j] = angles[j] % _TWO_PI
+    pts = np.sort(angles[:n])
+    pts = np.append(pts, pts[0] + _TWO_PI)
+    values = np.empty(pts.shape[0])
+    for j in range(pts.shape[0]):
+        values[j] = mahalanobis(pts[j], R, sa, sb, da, db)
+    fmin = values.min()
+    level = fmin + 2.0 * DROP
+    params = np.array([R, sa, sb, da, db, fmin])
+    breaks = np.empty(8 * pts.shape[0] + 2)
+    count = 0
+    total0 = total1 = 0.0
+    ok = True
+    for j in range(pts.shape[0] - 1):
+        x0, x1 = pts[j], pts[j + 1]
+        f0, f1 = values[j], values[j + 1]
+        if x1 <= x0:
+            continue
+        if f0 > level and f1 > level:
+            if count > 1:  # a gap ends the contiguous run of windows: integrate it
+                r = _run(which, params, breaks, count)
+                total0 += r[0]
+                total1 += r[1]
+                ok = ok and r[3]
+            count = 0
+            continue
+        # the part of this monotone stretch below the level, its low end first
+        low, high, f_low = (x0, x1, f0) if f0 <= f1 else (x1, x0, f1)
+        end = high if max(f0, f1) <= level else _level_point(low, high, level, R, sa, sb, da, db)
+        piece = np.empty(6)
+        piece[0] = low
+        k = 1
+        for step in (2.0, 8.0, 32.0, 128.0):  # the density down by e^-1, e^-4, e^-16, e^-64
+            target = f_low + step
+            if target >= min(level, max(f0, f1)):
+                break
+            piece[k] = _level_point(low, high, target, R, sa, sb, da, db)
+            k += 1
+        piece[k] = end
+        k += 1
+        if f0 > f1:  # ascending order along θ
+            piece[:k] = piece[:k][::-1].copy()
+        start = 0
+        if count > 0 and breaks[count - 1] == piece[0]:
+            start = 1
+        else:
+            if count > 1:
+                r = _run(which, params, breaks, count)
+                total0 += r[0]
+                total1 += r[1]
+                ok = ok and r[3]
+            count = 0
+        for i in range(start, k):
+            breaks[count] = piece[i]
+            count += 1
+    if count > 1:
+        r = _run(which, params, breaks, count)
+        total0 += r[0]
+        total1 += r[1]
+        ok = ok and r[3]
+    return total0, total1, fmin, ok
+
+
+@numba.njit(cache=True)
+def _run(which, params, breaks, count):
+    if which == 0:
+        value, _, _, error = adaptive(COMPLEMENT, params, breaks, count, RTOL, 0.0)
+        return value, 0.0, 0.0, error <= ACCEPT
+    ga, gb, _, error = adaptive(GRADIENT, params, breaks, count, RTOL, 1e-3)
+    return ga, gb, 0.0, error <= ACCEPT
+
+
+@numba.njit(cache=True)
+def complement(R, sa, sb, da, db, gap):
+    """(q, converged) for a mean inside the disk, in the eigenframe (lengths of order 1)."""
+    value, _, fmin, ok = _integrate(0, R, sa, sb, da, db, gap)
+    return R / (_TWO_PI * sa * sb) * math.exp(-0.5 * fmin) * value, ok
+
+
+@numba.njit(cache=True)
+def gradient(R, sa, sb, da, db, gap):
+    """(∂p/∂p_a, ∂p/∂p_b, converged): ∇_p p along the minor and major axes."""
+    ga, gb, fmin, ok = _integrate(1, R, sa, sb, da, db, gap)
+    scale = R / (_TWO_PI * sa * sb) * math.exp(-0.5 * fmin)
+    return scale * ga, scale * gb, ok

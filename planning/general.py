@@ -1,0 +1,158 @@
+"""Eq. (12) and its gradient wherever the fast ray rule does not certify itself; compiled.
+
+Each case goes, in order, to the first of these that applies:
+
+1. **far field**: the boundary is more than √(2·750) σ_major from the mean, so the mass
+   on its far side is below e^{−750}, under half the smallest double, and p is exactly
+   0 (or 1);
+2. **outside the certified domain**: (|μ| + R)/σ_minor > ``MAX_SPAN``. There the
+   rounding of μ and R themselves (one ulp of R is R/σ_minor ulps of σ_minor) moves p by
+   more than 1e−9 relative near the circle's edge; the case is flagged and the caller
+   raises a ValueError naming the limit;
+3. **small disk**: R²(|Σ⁻¹μ|² + tr Σ⁻¹) ≤ 1e−5, where the second-order expansion
+   p = πR² N(0; μ, Σ) (1 + R²(|Σ⁻¹μ|² − tr Σ⁻¹)/8) is exact to ~1e−11 relative, in
+   logarithms (R down to 1e−300 σ);
+4. otherwise p along minor-axis chords (:mod:`planning.chords`) and, when p > 0.99 (the
+   mean is then inside the disk), q = 1 − p around the circle (:mod:`planning.contour`);
+   the gradient always around the circle.
+
+Lengths are first divided by a power of two near σ_major (:mod:`planning.eigenframe`),
+so no product over- or underflows whatever the units, and the determinant is formed
+without cancellation, so condition numbers to 10¹² are handled.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from planning import chords, contour
+from planning.eigenframe import frame, power_of_two_scale
+
+# (|μ| + R)/σ_minor beyond which accuracy is not certified (see the module docstring).
+MAX_SPAN = 1e5
+FAR_EXPONENT = 750.0
+SMALL_DISK = 1e-5
+# Above this p, q is integrated directly instead of taken as 1 − p.
+COMPLEMENT_FROM = 0.99
+
+OK, OUTSIDE_DOMAIN, NOT_CONVERGED = 0, 1, 2
+
+
+@numba.njit(cache=True)
+def _scaled_frame(mx, my, sxx, sxy, syy, R):
+    """Lengths divided by 2^k (exact), then the eigenframe; also the boundary's distance
+    from the mean (> 0: the mean is outside), in the scaled units."""
+    k = power_of_two_scale(sxx, syy)
+    sa, sb, uax, uay, da, db, gap, _ = frame(math.ldexp(mx, -k), math.ldexp(my, -k), math.ldexp(sxx, -2 * k),
+                                             math.ldexp(sxy, -2 * k), math.ldexp(syy, -2 * k))
+    R = math.ldexp(R, -k)
+    edge = math.ldexp(math.hypot(mx, my), -k) - R
+    return k, R, sa, sb, uax, uay, da, db, gap, edge
+
+
+@numba.njit(cache=True)
+def _small_disk(R, sa, sb, da, db):
+    """(ln(πR² N(0; μ, Σ)), correction factor 1 + c, and the terms of its gradient)
+    when the disk is small against Σ; None-like (−inf marker) otherwise."""
+    trace = 1.0 / (sa * sa) + 1.0 / (sb * sb)
+    ga, gb = da / (sa * sa), db / (sb * sb)  # Σ⁻¹μ
+    g2 = ga * ga + gb * gb
+    RR = R * R
+    return RR * (g2 + trace) <= SMALL_DISK, RR, ga, gb, g2, trace
+
+
+@numba.njit(cache=True)
+def _log_base(R, sa, sb, da, db):
+    """ln(πR² N(0; μ, Σ)) = 2 ln R − ln 2 − ln σ_a − ln σ_b − F(0)/2."""
+    return 2.0 * math.log(R) - math.log(2.0) - math.log(sa) - math.log(sb) - 0.5 * ((da / sa) ** 2 + (db / sb) ** 2)
+
+
+@numba.njit(cache=True)
+def probability_case(mx, my, sxx, sxy, syy, R):
+    """(p, q, status) of one validated case."""
+    k, R, sa, sb, uax, uay, da, db, gap, edge = _scaled_frame(mx, my, sxx, sxy, syy, R)
+    if edge * edge > 2.0 * sb * sb * FAR_EXPONENT:  # the far side's mass is below e^-750
+        return (0.0, 1.0, OK) if edge > 0.0 else (1.0, 0.0, OK)
+    if (math.hypot(da, db) + R) > MAX_SPAN * sa:
+        return math.nan, math.nan, OUTSIDE_DOMAIN
+    small, RR, ga, gb, g2, trace = _small_disk(R, sa, sb, da, db)
+    if small:
+        p = math.exp(_log_base(R, sa, sb, da, db)) * (1.0 + RR * (g2 - trace) / 8.0)
+        return p, 1.0 - p, OK
+    p, ok = chords.probability(R, sa, sb, da, db)
+    if p > COMPLEMENT_FROM:
+        q, ok = contour.complement(R, sa, sb, da, db, gap)
+        p = 1.0 - q
+    else:
+        q = 1.0 - p
+    return min(max(p, 0.0), 1.0), min(max(q, 0.0), 1.0), OK if ok else NOT_CONVERGED
+
+
+@numba.njit(cache=True)
+def gradient_case(mx, my, sxx, sxy, syy, R):
+    """(∂p/∂x, ∂p/∂y, status) of ∇_p p for one validated case."""
+    k, R, sa, sb, uax, uay, da, db, gap, edge = _scaled_frame(mx, my, sxx, sxy, syy, R)
+    # |∇p| ≤ R/√|Σ| e^{−edge²/(2λ_max)} (in the caller's units: times 2^−k)
+    bound = math.log(R) - math.log(sa) - math.log(sb) - k * math.log(2.0)
+    if edge * edge > 2.0 * sb * sb * (FAR_EXPONENT + max(0.0, bound)):
+        return 0.0, 0.0, OK
+    if (math.hypot(da, db) + R) > MAX_SPAN * sa:
+        return math.nan, math.nan, OUTSIDE_DOMAIN
+    small, RR, ga, gb, g2, trace = _small_disk(R, sa, sb, da, db)
+    if small:
+        base = math.exp(_log_base(R, sa, sb, da, db))
+        corr = 1.0 + RR * (g2 - trace) / 8.0
+        # ∇_p p = −∂p/∂μ: p Σ⁻¹μ less the derivative of the correction, πR²N R²Σ⁻¹(Σ⁻¹μ)/4
+        grad_a = base * (corr * ga - RR * ga / (4.0 * sa * sa))
+        grad_b = base * (corr * gb - RR * gb / (4.0 * sb * sb))
+        ok = True
+    else:
+        grad_a, grad_b, ok = contour.gradient(R, sa, sb, da, db, gap)
+    # back to the (x, y) frame; the major axis is (ua_y, −ua_x); undo the length scale
+    gx = math.ldexp(grad_a * uax + grad_b * uay, -k)
+    gy = math.ldexp(grad_a * uay - grad_b * uax, -k)
+    return gx, gy, OK if ok else NOT_CONVERGED
+
+
+@numba.njit(cache=True)
+def probability(mu, cov, radius, complement, rows, out, status):
+    """p (or q) of the cases ``rows`` of a flat validated batch into ``out``/``status``."""
+    for j in range(rows.shape[0]):
+        i = rows[j]
+        p, q, code = probability_case(mu[i, 0], mu[i, 1], cov[i, 0, 0], cov[i, 0, 1], cov[i, 1, 1], radius[i])
+        out[i] = q if complement else p
+        status[i] = code
+
+
+@numba.njit(cache=True)
+def gradient(mu, cov, radius, rows, out, status):
+    """∇_p p of the cases ``rows`` of a flat validated batch into ``out`` (n, 2)."""
+    for j in range(rows.shape[0]):
+        i = rows[j]
+        gx, gy, code = gradient_case(mu[i, 0], mu[i, 1], cov[i, 0, 0], cov[i, 0, 1], cov[i, 1, 1], radius[i])
+        out[i, 0] = gx
+        out[i, 1] = gy
+        status[i] = code
+
+
+def probability_of_all(mu, cov, radius, complement=False):
+    """p (or q) of every case of a flat validated batch by this method alone (NaN outside
+    the certified domain): what the fast path is checked against."""
+    n = radius.shape[0]
+    out, status = np.empty(n), np.zeros(n, dtype=np.int8)
+    probability(mu, cov, radius, complement, np.arange(n), out, status)
+    out[status != OK] = np.nan
+    return out
+
+
+def gradient_of_all(mu, cov, radius):
+    """∇_p p of every case of a flat validated batch by this method alone (NaN outside
+    the certified domain)."""
+    n = radius.shape[0]
+    out, status = np.empty((n, 2)), np.zeros(n, dtype=np.int8)
+    gradient(mu, cov, radius, np.arange(n), out, status)
+    out[status != OK] = np.nan
+    return out

@@ -1,0 +1,60 @@
+"""The integrands of the general method for eq. (12), behind one switch.
+
+The compiled quadrature (:mod:`planning.quadrature`) calls ``integrand(kind, x, params)``
+rather than a function passed in, so that numba can cache it. Each returns three
+components (value, and for the gradient the two axes and the mass they are judged
+against), scaled by the peak of the density so that they lie in [0, 1] whatever p is.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+
+from planning.normal import LOG_SQRT_2PI, log_chord
+
+CHORD, COMPLEMENT, GRADIENT = 0, 1, 2
+
+
+@numba.njit(cache=True)
+def log_chord_integrand(t_minus_da, h, h_minus_db, sa, sb, db):
+    """ln(φ_a(t) D(h)): minor-axis density at t times the probability across the chord
+    of half-length h, from the differences t − d_a and h − |d_b| formed by the caller."""
+    za = t_minus_da / sa
+    return -0.5 * za * za - math.log(sa) - LOG_SQRT_2PI + log_chord(h, db, sb, h_minus_db)
+
+
+@numba.njit(cache=True)
+def chord_offsets(s, R, da, db):
+    """(t − d_a, h, h − |d_b|) at t = R sin s, h = R cos s, without cancellation near the
+    circle's edge: R − t = 2R sin²((π/2 − s)/2), R − h = 2R sin²(s/2)."""
+    h = R * math.cos(s)
+    if da >= 0.0:
+        r = math.sin(0.5 * (0.5 * math.pi - s))
+        t_minus_da = (R - da) - 2.0 * R * r * r
+    else:
+        r = math.sin(0.5 * (0.5 * math.pi + s))
+        t_minus_da = 2.0 * R * r * r - (R + da)
+    r = math.sin(0.5 * s)
+    h_minus_db = (R - abs(db)) - 2.0 * R * r * r
+    return t_minus_da, h, h_minus_db
+
+
+@numba.njit(cache=True)
+def integrand(kind, x, params):
+    """The integrand ``kind`` at x; params = (R, σ_a, σ_b, d_a, d_b, peak)."""
+    R, sa, sb, da, db, peak = params[0], params[1], params[2], params[3], params[4], params[5]
+    if kind == CHORD:  # x = s, t = R sin s: f(t) R cos s / f(mode)
+        t_minus_da, h, h_minus_db = chord_offsets(x, R, da, db)
+        if h <= 0.0:
+            return 0.0, 0.0, 0.0
+        return math.exp(log_chord_integrand(t_minus_da, h, h_minus_db, sa, sb, db) - peak) * h, 0.0, 0.0
+    c, s = math.cos(x), math.sin(x)
+    za = (R * c - da) / sa
+    zb = (R * s - db) / sb
+    F = za * za + zb * zb
+    e = math.exp(-0.5 * (F - peak))
+    if kind == COMPLEMENT:  # x = θ on the circle
+        return e * (R - da * c - db * s) / F, 0.0, 0.0
+    return e * c, e * s, e
