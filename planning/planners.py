@@ -13,7 +13,7 @@ import numpy as np
 from planning import potentials
 from planning.collision import collision_probability, collision_probability_gradient
 from planning.prediction import predict_beliefs, velocity_arrays
-from planning.validation import check_positive
+from planning.validation import check_estimates, check_positive
 
 
 @dataclass(frozen=True)
@@ -95,6 +95,7 @@ class ProbabilisticAPF:
         return "papf-exact" if self.exact else "papf"
 
     def command(self, position, heading, goal, means, covs, rng):
+        # (eq. (12) checks the estimates: a NaN mean is its ValueError, as for every planner)
         force = self.epsilon * (goal - position)  # eq. (17)
         p = _NO_OBSTACLES
         if len(means):
@@ -134,6 +135,7 @@ class ClassicAPF:
         check_positive(self.influence_range, "influence_range")
 
     def command(self, position, heading, goal, means, covs, rng):
+        check_estimates(position, goal, means, covs)  # a NaN mean would be a NaN sample, heading 0
         force = potentials.attraction_force(position, goal, self.epsilon)
         if len(means):
             # one draw per obstacle: μ + L z with Σ = L Lᵀ (vectorised Cholesky of 2×2)
@@ -192,6 +194,7 @@ class RiskSampling:
 
     def command(self, position, heading, goal, means, covs, rng, velocities=None, velocity_covs=None,
                 cross_covs=None, own_speed=None):
+        check_estimates(position, goal, means, covs)
         to_goal = np.asarray(goal, float) - np.asarray(position, float)
         goal_heading = float(np.arctan2(to_goal[1], to_goal[0]))
         offsets = np.linspace(-np.pi, np.pi, int(self.candidates), endpoint=False)
@@ -267,6 +270,7 @@ class VelocityAwarePAPF:
 
     def command(self, position, heading, goal, means, covs, rng, velocities=None, velocity_covs=None,
                 cross_covs=None, own_speed=None):
+        check_estimates(position, goal, means, covs)
         force = self.epsilon * (goal - position)
         n = len(means)
         if not n:

@@ -7,6 +7,8 @@ import math
 import numba
 import numpy as np
 
+from planning.eigenframe import determinant, power_of_two_scale
+
 # Relative asymmetry tolerated in a covariance (round-off from a filter update).
 SYMMETRY_RTOL = 1e-9
 
@@ -27,7 +29,12 @@ def _covariance_defect(flat):
             return 1, i
         if abs(sxy - syx) > SYMMETRY_RTOL * max(abs(sxx), abs(syy)):
             return 2, i
-        if sxx <= 0.0 or syy <= 0.0 or sxx * syy - sxy * syx <= 0.0:
+        if sxx <= 0.0 or syy <= 0.0:
+            return 3, i
+        # the determinant of the matrix scaled by a power of two (exact), without
+        # cancellation: entries of any magnitude, correlations to within 1e-16 of ±1
+        k = power_of_two_scale(sxx, syy)
+        if determinant(math.ldexp(sxx, -2 * k), math.ldexp(0.5 * (sxy + syx), -2 * k), math.ldexp(syy, -2 * k)) <= 0.0:
             return 3, i
     return 0, -1
 
@@ -153,3 +160,21 @@ def check_positive(value, name: str) -> float:
     if not math.isfinite(number) or number <= 0:
         raise ValueError(f"{name} must be a positive finite number, got {value!r}")
     return number
+
+
+def check_estimates(position, goal, means, covs) -> None:
+    """What every planner checks before it plans: a finite position and goal, and
+    estimates whose means are finite and whose covariances are symmetric positive
+    definite (a ValueError naming the first bad one, as eq. (12) itself would)."""
+    for value, name in ((position, "position"), (goal, "goal")):
+        array = np.asarray(value, dtype=float)
+        if array.shape != (2,) or not np.all(np.isfinite(array)):
+            raise ValueError(f"{name} must be two finite numbers, got {value!r}")
+    means = np.asarray(means, dtype=float)
+    if len(means) == 0:
+        return
+    covs = np.asarray(covs, dtype=float)
+    if means.ndim != 2 or means.shape[1] != 2 or covs.shape != (means.shape[0], 2, 2):
+        raise ValueError(f"estimate means (n, 2) and covariances (n, 2, 2) expected, got {means.shape} and {covs.shape}")
+    check_batch(np.ascontiguousarray(means), np.ascontiguousarray(covs), np.ones(1),
+                names=("estimate means", "estimate covariances", "radius"))

@@ -105,6 +105,14 @@ class TestPlannerConformance:
                                   np.random.default_rng(1))
             assert math.isfinite(cmd.heading) and np.all(np.isfinite(cmd.force))
 
+    def test_a_nan_estimate_is_a_value_error(self, name):
+        # every planner as the PAPF: never a heading from a NaN mean (the APF turned it into 0)
+        planner = make_planner(name)
+        means = np.array([[5.0, 0.5], [np.nan, 1.0]])
+        with pytest.raises(ValueError, match="NaN or infinite"):
+            planner.command(np.zeros(2), 0.0, np.array([30.0, 0.0]), means, np.array([np.eye(2)] * 2),
+                            np.random.default_rng(0))
+
     def test_vectorised_over_many_obstacles(self, name):
         rng = np.random.default_rng(2)
         means = rng.uniform(0, 30, (40, 2))

@@ -247,6 +247,25 @@ class TestTrackerConformance:
         means, covs = est.for_planner()
         assert len(means) == int(est.confirmed.sum()) >= 3
 
+    @pytest.mark.parametrize("time, pose, message", [
+        (float("nan"), np.zeros(3), "tracker time must be a finite number"),
+        (0.1, np.array([0.0, np.nan, 0.0]), "sensor pose must be three finite numbers"),
+        (0.1, np.zeros(2), "sensor pose must be three finite numbers"),
+    ])
+    def test_a_nan_pose_or_time_is_a_value_error(self, name, time, pose, message):
+        tracker = make_tracker(name)
+        tracker.reset(get_scenario("paper-case1"), np.random.default_rng(0))
+        with pytest.raises(ValueError, match=message):
+            tracker.update(time, pose, None)
+
+    def test_a_malformed_scan_is_a_value_error(self, name):
+        tracker = make_tracker(name)
+        tracker.reset(get_scenario("paper-case1"), np.random.default_rng(0))
+        scan = scan_of([[5.0, 0.2], [6.0, 0.1]], pose=np.zeros(3), origin=[-1, -1])
+        short = type(scan)(scan.time, scan.z, scan.R, scan.pose, np.array([-1]), scan.max_range, scan.field_of_view)
+        with pytest.raises(ValueError, match=r"scan.origin must hold one entry per detection \(2\)"):
+            tracker.update(0.0, np.zeros(3), short)
+
     def test_reset_starts_afresh(self, name):
         tracker = make_tracker(name)
         scenario = get_scenario("paper-case1")

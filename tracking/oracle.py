@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tracking.estimates import EstimateSet
+from tracking.sensors import check_update
 
 
 @dataclass
@@ -29,6 +30,7 @@ class OracleTracker:
                                                   velocities=self._velocity, velocity_covs=self._velocity_cov)
 
     def update(self, time, sensor_pose, scan) -> EstimateSet:
+        check_update(time, sensor_pose, scan)
         if not self._moving:
             return self._estimates
         # the prior carried forward by the constant-velocity model: μ + v̄ t, Σ + t² Σ_v,
@@ -42,4 +44,5 @@ class OracleTracker:
                                        cross_covs=t * self._velocity_cov + (self._accel**2 * t * t / 2)[:, None, None] * np.eye(2))
 
     def diagnostics(self) -> dict:
-        return {"dropped_measurements": 0, "repaired_covariances": 0, "reset_tracks": 0, "nis_mean": float("nan")}
+        return {"dropped_measurements": 0, "repaired_covariances": 0, "reset_tracks": 0, "nis_mean": float("nan"),
+                "tracker_model": "prior"}

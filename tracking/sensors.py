@@ -47,6 +47,30 @@ class Scan:
         return inside
 
 
+def check_update(time, sensor_pose, scan) -> None:
+    """What a tracker checks of its inputs: a finite time, a finite pose (x, y, heading)
+    and, when there is a scan, a well-formed one (a ValueError naming the defect)."""
+    if isinstance(time, bool) or not isinstance(time, (int, float, np.floating, np.integer)) or not math.isfinite(time):
+        raise ValueError(f"tracker time must be a finite number of seconds, got {time!r}")
+    pose = np.asarray(sensor_pose, dtype=float)
+    if pose.shape != (3,) or not np.all(np.isfinite(pose)):
+        raise ValueError(f"sensor pose must be three finite numbers (x, y, heading), got {sensor_pose!r}")
+    if scan is None:
+        return
+    z = np.asarray(scan.z, dtype=float)
+    if z.ndim != 2 or z.shape[1] != 2:
+        raise ValueError(f"scan.z must be (m, 2) ranges and bearings, got shape {z.shape}")
+    origin = np.asarray(scan.origin)
+    if origin.shape != (z.shape[0],):
+        raise ValueError(f"scan.origin must hold one entry per detection ({z.shape[0]}), got shape {origin.shape}")
+    R = np.asarray(scan.R, dtype=float)
+    if R.shape != (2, 2) or not np.all(np.isfinite(R)) or R[0, 0] <= 0 or R[1, 1] <= 0:
+        raise ValueError(f"scan.R must be a finite (2, 2) noise covariance with positive variances, got {scan.R!r}")
+    scan_pose = np.asarray(scan.pose, dtype=float)
+    if scan_pose.shape != (3,) or not np.all(np.isfinite(scan_pose)):
+        raise ValueError(f"scan.pose must be three finite numbers (x, y, heading), got {scan.pose!r}")
+
+
 @dataclass(frozen=True)
 class RangeBearingSensor:
     """Range and bearing to each true obstacle, on the vehicle.

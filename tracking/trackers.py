@@ -18,7 +18,8 @@ from tracking.association import GNNAssociator
 from tracking.estimates import EstimateSet
 from tracking.filters import FILTERS
 from tracking.measurements import MIN_RANGE, converted_covariance, polar_to_cartesian
-from tracking.models import MODELS, StaticModel
+from tracking.models import MODELS, ConstantVelocityModel, StaticModel
+from tracking.sensors import check_update
 
 
 @runtime_checkable
@@ -57,7 +58,10 @@ class KalmanTracker:
     ----------
     filter : "ekf", "ukf" or "converted-kf" (filterpy ExtendedKalmanFilter,
         UnscentedKalmanFilter, KalmanFilter)
-    model : motion model (default :class:`tracking.models.StaticModel`)
+    model : motion model, by name or object; "auto" (the default) follows the scenario at
+        each reset: :class:`tracking.models.ConstantVelocityModel` when any obstacle moves,
+        else :class:`tracking.models.StaticModel` (a static model cannot follow a moving
+        obstacle, and the grid spec check warns when one is asked for on such a scenario)
     start : "prior" starts one confirmed track per obstacle of the scenario from its μ/Σ
         (as from a map or AIS); "measurement" starts tentative tracks from detections only,
         with P0 = J R Jᵀ. Detections no track takes always start tentative tracks.
@@ -75,7 +79,7 @@ class KalmanTracker:
     """
 
     filter: str = "ekf"
-    model: object = field(default_factory=StaticModel)
+    model: object = "auto"
     associator: GNNAssociator = field(default_factory=GNNAssociator)
     start: str = "prior"
     confirm: tuple[int, int] = (3, 5)
@@ -84,7 +88,10 @@ class KalmanTracker:
     nis_reset_probability: float = 0.999
 
     def __post_init__(self):
-        if isinstance(self.model, str):  # by name, as a grid spec gives it
+        self.follows_scenario = isinstance(self.model, str) and self.model == "auto"
+        if self.follows_scenario:
+            self.model = StaticModel()  # until reset sees the scenario
+        elif isinstance(self.model, str):  # by name, as a grid spec gives it
             if self.model not in MODELS:
                 raise ValueError(f"unknown model {self.model!r}; known: {', '.join(MODELS)}")
             self.model = MODELS[self.model]()
@@ -109,6 +116,8 @@ class KalmanTracker:
     needs_measurements = True
 
     def reset(self, scenario, rng):
+        if self.follows_scenario:
+            self.model = ConstantVelocityModel() if any(o.moving for o in scenario.obstacles) else StaticModel()
         self._tracks = []
         self._next_id = 0
         self._time = 0.0
@@ -131,6 +140,7 @@ class KalmanTracker:
         return track
 
     def update(self, time, sensor_pose, scan):
+        check_update(time, sensor_pose, scan)
         dt = time - self._time
         if dt < 0:
             raise ValueError(f"tracker time went backwards: {time} after {self._time}")
@@ -237,4 +247,5 @@ class KalmanTracker:
         return {"dropped_measurements": self.dropped_measurements,
                 "repaired_covariances": self.repaired_covariances,
                 "reset_tracks": self.reset_tracks,
-                "nis_mean": float(np.mean(self.nis)) if self.nis else float("nan")}
+                "nis_mean": float(np.mean(self.nis)) if self.nis else float("nan"),
+                "tracker_model": self.model.name}
