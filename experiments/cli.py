@@ -98,21 +98,51 @@ def _executor(args):
         return SerialExecutor(), lambda: None
     from concurrent.futures import ProcessPoolExecutor
 
-    pool = ProcessPoolExecutor(max_workers=workers)
-    return pool, lambda: pool.shutdown(cancel_futures=True)
+    # a function, so that the runner can replace a pool whose worker was killed
+    return (lambda: ProcessPoolExecutor(max_workers=workers, initializer=_worker_signals)), lambda: None
+
+
+def _worker_signals():
+    """In a pool worker: the runner stops it with SIGTERM (default action, no handler
+    inherited from the runner) and handles Ctrl-C for it."""
+    import signal
+
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _terminate(signum, frame):
+    from experiments.runner import GridInterrupted
+
+    raise GridInterrupted(f"stopped by signal {signum}")
 
 
 def _grid_run(args) -> int:
-    from experiments.runner import run_grid
+    import signal
+
+    from experiments.runner import GridInterrupted, run_grid
     from experiments.spec import DEFAULT_GRID, load_spec
 
-    spec = load_spec(args.spec if args.spec else DEFAULT_GRID)
+    if args.max_runs is not None and args.max_runs < 1:
+        raise CommandLineError(f"papf: --max-runs must be >= 1, got {args.max_runs}")
+    if args.flush_every < 0:
+        raise CommandLineError(f"papf: --flush-every must be >= 0 seconds, got {args.flush_every}")
+    limit = {} if args.max_runs is None else {"max_runs": args.max_runs}
+    spec = load_spec(args.spec if args.spec else DEFAULT_GRID, **limit)
+    for warning in spec.warnings:
+        print(f"papf: warning: {warning}", file=sys.stderr)
     out = writable_directory(args.out)
     executor, close = _executor(args)
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         report = run_grid(spec, out, executor=executor, force=args.force, retry_failed=args.retry_failed,
-                          progress=not args.quiet)
+                          progress=not args.quiet, flush_seconds=args.flush_every)
+    except GridInterrupted as err:
+        print(f"papf: {err}; the runs that finished are in {out / 'runs'}: rerun the same command to resume",
+              file=sys.stderr)
+        return 128 + signal.SIGTERM
     finally:
+        signal.signal(signal.SIGTERM, previous)
         close()
     print(report.line())
     if not args.spec:  # the built-in grid is the main job: its summary, figures and the paper's
@@ -188,6 +218,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="start over: discard the runs already in the directory (needed for another spec)")
     run.add_argument("--retry-failed", action="store_true", help="run again the runs that failed")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--max-runs", type=int, default=None,
+                     help="refuse grids of more runs than this (default 1,000,000)")
+    run.add_argument("--flush-every", type=float, default=5.0, metavar="SECONDS",
+                     help="write finished runs at least this often (default 5 s; also every 500 runs)")
     run.set_defaults(run=_grid_run)
     summary = grid_sub.add_parser("summary", help="grouped summary with 95 %% intervals")
     summary.add_argument("dir")

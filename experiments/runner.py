@@ -17,9 +17,11 @@ from __future__ import annotations
 
 import json
 import os
+import socket
 import time
 import zlib
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
@@ -35,6 +37,13 @@ IDENTITY = ("scenario", "planner", "tracker", "vehicle", "seed")  # already amon
 _STEP_COST = {"oracle": 4e-5, "ekf": 8e-4, "converted-kf": 8e-4, "ukf": 2e-3}
 _TYPICAL_STEPS = 800
 _CHUNK_SECONDS = 1.0
+# A runs shard holds at most this many runs; finished runs wait in memory at most
+# ``flush_seconds`` (default below) before they are written.
+SHARD_RUNS = 500
+SHARD_STEP_ROWS = 500_000
+FLUSH_SECONDS = 5.0
+LOCK_NAME = ".papf-lock"
+MANIFEST = "manifest.json"
 
 
 class SerialExecutor(Executor):
@@ -49,6 +58,14 @@ class SerialExecutor(Executor):
         return future
 
 
+class DirectoryBusy(ValueError):
+    """Another runner holds the output directory."""
+
+
+class GridInterrupted(Exception):
+    """The runner was asked to stop (SIGTERM): what finished was written, the rest can be resumed."""
+
+
 def run_seed(root_seed: int, scenario: str, replicate: int) -> np.random.SeedSequence:
     """The seed of one run: from the root seed, the scenario and the replicate only."""
     return np.random.SeedSequence(root_seed, spawn_key=(zlib.crc32(scenario.encode()), replicate))
@@ -61,11 +78,11 @@ class RunTask:
     replicate: int
 
 
-def run_one(task: RunTask, root_seed: int, keep_steps: bool):
+def run_one(task: RunTask, root_seed: int, keep_steps: bool, spec_hash: str = ""):
     """One run: (row, steps or None). A run that raises becomes a row with status "error"."""
     params = dict(task.cell.params)
-    row = {"run_id": task.run_id, "cell_id": task.cell.cell_id, "replicate": task.replicate,
-           "status": "ok", "error": "", **params}
+    row = {"run_id": task.run_id, "cell_id": task.cell.cell_id, "cell_index": task.cell.index,
+           "replicate": task.replicate, "spec_hash": spec_hash, "status": "ok", "error": "", **params}
     start = time.perf_counter()
     steps = None
     try:
@@ -82,9 +99,16 @@ def run_one(task: RunTask, root_seed: int, keep_steps: bool):
     return row, steps
 
 
-def run_chunk(tasks, root_seed, keep_steps):
+def run_chunk(tasks, root_seed, keep_steps, spec_hash=""):
     """A worker's unit of work: several runs, their rows and steps."""
-    return [run_one(task, root_seed, keep_steps) for task in tasks]
+    return [run_one(task, root_seed, keep_steps, spec_hash) for task in tasks]
+
+
+def error_row(task: RunTask, spec_hash: str, message: str) -> dict:
+    """The row of a run that could not be carried out (its worker died)."""
+    return {"run_id": task.run_id, "cell_id": task.cell.cell_id, "cell_index": task.cell.index,
+            "replicate": task.replicate, "spec_hash": spec_hash, "status": "error", "error": message,
+            **dict(task.cell.params), "wall_time_s": float("nan")}
 
 
 def package_versions() -> dict:
@@ -98,6 +122,47 @@ def package_versions() -> dict:
     return versions
 
 
+class DirectoryLock:
+    """One runner per output directory: an exclusive POSIX lock (``lockf``) on
+    ``DIR/.papf-lock``, a file that names the holder's pid, host and start time.
+
+    The kernel releases the lock when its holder dies (SIGKILL included), so a lock left
+    by a dead runner is taken over without a race; the file's contents only name the
+    holder in the refusal. POSIX locks are not inherited by forked pool workers, so the
+    lock ends with the runner. (Locks on network file systems depend on the server.)
+    """
+
+    def __init__(self, path: Path):
+        self.path = path / LOCK_NAME
+        self._fd = None
+
+    def acquire(self) -> None:
+        import fcntl
+
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.lockf(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            holder = os.read(fd, 4096).decode(errors="replace").strip()
+            os.close(fd)
+            try:
+                info = json.loads(holder)
+                who = f"pid {info['pid']} on {info['host']} since {info['started']}"
+            except (ValueError, KeyError, TypeError):
+                who = "another process"
+            raise DirectoryBusy(f"{self.path.parent} is being written by another grid runner ({who}); "
+                                "wait for it to finish or stop it, or choose another --out") from None
+        info = {"pid": os.getpid(), "host": socket.gethostname(), "started": time.strftime("%Y-%m-%d %H:%M:%S")}
+        os.ftruncate(fd, 0)
+        os.write(fd, json.dumps(info).encode())
+        self._fd = fd
+
+    def release(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)  # closing releases the lock
+            self._fd = None
+
+
 class GridDirectory:
     """The output directory of one grid: manifest, shards, and what is already done."""
 
@@ -106,13 +171,41 @@ class GridDirectory:
         self.runs = self.path / "runs"
         self.steps = self.path / "steps"
 
+    def read_manifest(self) -> dict | None:
+        manifest = self.path / MANIFEST
+        if not manifest.exists():
+            return None
+        try:
+            content = json.loads(manifest.read_text())
+        except (ValueError, UnicodeDecodeError):
+            content = None
+        if not isinstance(content, dict) or "spec_hash" not in content:
+            raise ValueError(f"{manifest} is not a papf grid manifest (no spec_hash); "
+                             "use --force to start the directory over")
+        return content
+
+    def _shard_hashes(self) -> set:
+        hashes = set()
+        for shard in sorted(self.runs.glob("part-*.parquet"))[:1] + sorted(self.runs.glob("part-*.parquet"))[-1:]:
+            try:
+                frame = pd.read_parquet(shard, columns=["spec_hash"])
+            except (KeyError, ValueError, OSError):
+                hashes.add(None)  # a shard of an older format, or not a papf shard
+                continue
+            hashes.update(frame["spec_hash"].unique())
+        return hashes
+
     def prepare(self, spec: GridSpec, *, force: bool) -> None:
-        manifest = self.path / "manifest.json"
-        if manifest.exists() and not force:
-            old = json.loads(manifest.read_text())
-            if old.get("spec_hash") != spec.spec_hash:
+        if not force:
+            old = self.read_manifest()
+            if old is not None and old.get("spec_hash") != spec.spec_hash:
                 raise ValueError(f"{self.path} holds a different grid (spec hash {old.get('spec_hash')} "
                                  f"!= {spec.spec_hash}); use --force to start it over")
+            if old is None and self.runs.is_dir():
+                foreign = self._shard_hashes() - {spec.spec_hash}
+                if foreign:
+                    raise ValueError(f"{self.path} has no manifest but holds runs of another grid "
+                                     f"(spec hash {sorted(map(str, foreign))[0]}); use --force to start it over")
         if force:  # start over: the same spec after a code change, or another spec
             for folder in (self.runs, self.steps):
                 for shard in folder.glob("*.parquet"):
@@ -124,8 +217,8 @@ class GridDirectory:
             for stale in folder.glob(".*.tmp"):  # left by a process killed mid-write
                 stale.unlink()
         content = {"spec": spec.raw, "spec_hash": spec.spec_hash, "seed": spec.seed, "replicates": spec.replicates,
-                   "cells": [c.cell_id for c in spec.cells], "versions": package_versions()}
-        _atomic_write(manifest, json.dumps(content, indent=2, sort_keys=True, default=str).encode())
+                   "cells": len(spec.cells), "versions": package_versions()}
+        _atomic_write(self.path / MANIFEST, json.dumps(content, indent=2, sort_keys=True, default=str).encode())
 
     def finished(self) -> pd.DataFrame:
         """The latest row of every run already written (run_id, status)."""
@@ -172,79 +265,188 @@ class GridReport:
     skipped: int
     path: Path
     seconds: float = 0.0
+    retried: int = 0
 
     def line(self) -> str:
-        return (f"runs: {self.done} done, {self.failed} failed, {self.skipped} skipped in {self.seconds:.1f} s; "
-                f"tables in {self.path / 'runs'}")
+        retried = f", {self.retried} retried after a worker died" if self.retried else ""
+        return (f"runs: {self.done} done, {self.failed} failed, {self.skipped} skipped{retried} in "
+                f"{self.seconds:.1f} s; tables in {self.path / 'runs'}")
 
 
-def _chunks(tasks, chunk_size):
-    for i in range(0, len(tasks), chunk_size):
-        yield tasks[i:i + chunk_size]
-
-
-def chunk_size_for(cell: Cell) -> int:
-    """Runs per task: about a second of work, from the tracker and the step limit."""
+def run_cost(cell: Cell) -> float:
+    """Rough seconds of one run of ``cell``, from the tracker and the step limit."""
     steps = min(cell.get("run.max_steps") or _TYPICAL_STEPS, _TYPICAL_STEPS)
-    cost = _STEP_COST.get(str(cell.get("tracker.name")), 1e-3) * steps
-    return max(1, int(round(_CHUNK_SECONDS / cost)))
+    return _STEP_COST.get(str(cell.get("tracker.name")), 1e-3) * steps
 
 
-def run_grid(spec: GridSpec, out, *, executor: Executor | None = None, force=False, retry_failed=False,
-             progress=True) -> GridReport:
-    """Run every run of ``spec`` not yet in ``out`` on ``executor`` (default serial)."""
+def _chunks(tasks):
+    """Groups of consecutive tasks worth about a second of work (across cells)."""
+    chunk, cost = [], 0.0
+    for task in tasks:
+        chunk.append(task)
+        cost += run_cost(task.cell)
+        if cost >= _CHUNK_SECONDS:
+            yield chunk
+            chunk, cost = [], 0.0
+    if chunk:
+        yield chunk
+
+
+class _ShardWriter:
+    """Holds finished runs and writes them as shards of at most ``SHARD_RUNS`` runs, at
+    least every ``flush_seconds``."""
+
+    def __init__(self, directory: GridDirectory, parameters: dict, flush_seconds: float):
+        self.directory, self.parameters, self.flush_seconds = directory, parameters, flush_seconds
+        self.sequence = directory.next_sequence()
+        self.rows, self.steps, self.step_rows = [], [], 0
+        self.last = time.monotonic()
+
+    def add(self, results) -> None:
+        for row, steps in results:
+            self.rows.append(row)
+            if steps is not None:
+                self.steps.append(steps)
+                self.step_rows += len(steps)
+        if (len(self.rows) >= SHARD_RUNS or self.step_rows >= SHARD_STEP_ROWS
+                or time.monotonic() - self.last >= self.flush_seconds):
+            self.flush()
+
+    def flush(self) -> None:
+        if self.rows:
+            self.directory.write(self.sequence, self.rows, self.steps, self.parameters)
+            self.sequence += 1
+        self.rows, self.steps, self.step_rows = [], [], 0
+        self.last = time.monotonic()
+
+
+def stop_executor(executor) -> None:
+    """Shut an executor down now: cancel what has not started, and end the worker
+    processes of a process pool (which would otherwise finish their runs unwatched)."""
+    processes = list((getattr(executor, "_processes", None) or {}).values())
+    try:
+        executor.shutdown(wait=False, cancel_futures=True)
+    except TypeError:  # an executor without cancel_futures
+        executor.shutdown(wait=False)
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+    for process in processes:
+        process.join(timeout=5)
+
+
+def run_grid(spec: GridSpec, out, *, executor=None, force=False, retry_failed=False, progress=True,
+             flush_seconds: float = FLUSH_SECONDS) -> GridReport:
+    """Run every run of ``spec`` not yet in ``out``.
+
+    ``executor`` is a ``concurrent.futures.Executor`` or a function that makes one (then a
+    process pool whose worker was killed is replaced; default: this process). A chunk
+    whose worker died is retried once run by run, then its runs become error rows; the
+    grid goes on. The directory is locked for the whole run (:class:`DirectoryLock`).
+    """
     directory = GridDirectory(out)
+    directory.path.mkdir(parents=True, exist_ok=True)
+    lock = DirectoryLock(directory.path)
+    lock.acquire()
+    make = executor if callable(executor) and not isinstance(executor, Executor) else None
+    if executor is None:
+        executor = SerialExecutor()
+    elif make is not None:
+        executor = make()
+    try:
+        return _run(spec, directory, executor, make, force, retry_failed, progress, flush_seconds)
+    finally:
+        lock.release()
+
+
+def _run(spec, directory, executor, make, force, retry_failed, progress, flush_seconds):
     directory.prepare(spec, force=force)
     finished = directory.finished()
     keep = finished if not retry_failed else finished[finished["status"] == "ok"]
     skip = set(keep["run_id"])
-    tasks = [RunTask(f"{cell.cell_id}-{r:04d}", cell, r) for cell in spec.cells for r in range(spec.replicates)]
-    pending = [t for t in tasks if t.run_id not in skip]
-    executor = SerialExecutor() if executor is None else executor
-    by_cell: dict[str, list[RunTask]] = {}
-    for task in pending:
-        by_cell.setdefault(task.cell.cell_id, []).append(task)
-    chunks = [chunk for cell in spec.cells for chunk in _chunks(by_cell.get(cell.cell_id, []), chunk_size_for(cell))]
+    total = spec.runs
+
+    def tasks():
+        for cell in spec.cells:
+            for r in range(spec.replicates):
+                run_id = f"{cell.cell_id}-{r:04d}"
+                if run_id not in skip:
+                    yield RunTask(run_id, cell, r)
+
+    pending_count = total - len(skip)  # the directory holds this grid's runs only (prepare)
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(pending), unit="run", desc="grid", smoothing=0.1)
-    done = failed = 0
+        bar = tqdm(total=pending_count, unit="run", desc="grid", smoothing=0.1)
+    writer = _ShardWriter(directory, spec.parameters, flush_seconds)
+    done = failed = retried = 0
     started = time.perf_counter()
-    sequence = directory.next_sequence()
-    parameters = spec.parameters
-    # a bounded window of chunks in flight: memory does not grow with the grid
-    queue = iter(chunks)
-    in_flight = set()
+    queue = _chunks(tasks())
+    retry_queue: list[tuple[list, int]] = []
+    in_flight: dict = {}  # future -> (chunk, attempt)
     window = max(4, 4 * (getattr(executor, "_max_workers", None) or os.cpu_count() or 1))
+
+    def submit(chunk, attempt):
+        in_flight[executor.submit(run_chunk, chunk, spec.seed, spec.steps, spec.spec_hash)] = (chunk, attempt)
+
     try:
         while True:
             while len(in_flight) < window:
+                if retry_queue:
+                    submit(*retry_queue.pop())
+                    continue
                 chunk = next(queue, None)
                 if chunk is None:
                     break
-                in_flight.add(executor.submit(run_chunk, chunk, spec.seed, spec.steps))
+                submit(chunk, 0)
             if not in_flight:
                 break
-            finished_now, in_flight = wait(in_flight, return_when=FIRST_COMPLETED)
+            finished_now, _ = wait(list(in_flight), return_when=FIRST_COMPLETED)
+            broken = False
             for future in finished_now:
-                results = future.result()
-                rows = [row for row, _ in results]
-                steps = [s for _, s in results if s is not None]
-                directory.write(sequence, rows, steps, parameters)
-                sequence += 1
-                failed += sum(r["status"] != "ok" for r in rows)
-                done += len(rows)
+                chunk, attempt = in_flight.pop(future)
+                try:
+                    results = future.result()
+                except BaseException as err:  # noqa: BLE001 - the worker died, not the run
+                    broken = broken or isinstance(err, BrokenProcessPool)
+                    if attempt == 0:
+                        retried += len(chunk)
+                        retry_queue.extend(([task], 1) for task in chunk)
+                        continue
+                    message = f"{type(err).__name__}: the worker running it died twice ({err})"
+                    results = [(error_row(task, spec.spec_hash, message), None) for task in chunk]
+                writer.add(results)
+                failed += sum(r["status"] != "ok" for r, _ in results)
+                done += len(results)
                 if bar is not None:
-                    bar.update(len(rows))
+                    bar.update(len(results))
+            if broken:
+                # every future of a broken pool fails: collect them, then a new pool
+                for future in list(in_flight):
+                    chunk, attempt = in_flight.pop(future)
+                    if attempt == 0:
+                        retried += len(chunk)
+                        retry_queue.extend(([task], 1) for task in chunk)
+                    else:
+                        retry_queue.append((chunk, attempt))  # not its fault: run it again
+                if make is None:
+                    raise RuntimeError("a worker process of the pool died and the pool cannot be replaced "
+                                       "(pass a function that makes the executor)")
+                stop_executor(executor)
+                executor = make()
+        writer.flush()
+    except BaseException:
+        writer.flush()  # what finished is kept: a rerun resumes after it
+        stop_executor(executor)
+        raise
     finally:
         if bar is not None:
             bar.close()
-        for future in in_flight:
-            future.cancel()
-    return GridReport(done - failed, failed, len(tasks) - len(pending), directory.path,
-                      time.perf_counter() - started)
+    if make is not None:
+        stop_executor(executor)
+    return GridReport(done - failed, failed, total - pending_count, directory.path,
+                      time.perf_counter() - started, retried)
 
 
 def load_results(path) -> tuple[pd.DataFrame, pd.DataFrame | None]:
@@ -256,10 +458,8 @@ def load_results(path) -> tuple[pd.DataFrame, pd.DataFrame | None]:
         raise ValueError(f"no run tables in {directory.runs}")
     runs = pd.concat([pd.read_parquet(s) for s in shards], ignore_index=True)
     runs = runs.drop_duplicates("run_id", keep="last")
-    manifest = directory.path / "manifest.json"
-    if manifest.exists():
-        order = {cid: i for i, cid in enumerate(json.loads(manifest.read_text())["cells"])}
-        runs = runs.assign(_order=runs["cell_id"].map(order)).sort_values(["_order", "replicate"]).drop(columns="_order")
+    if "cell_index" in runs:
+        runs = runs.sort_values(["cell_index", "replicate"], kind="stable")
     runs = runs.reset_index(drop=True)
     steps = None
     step_shards = sorted(directory.steps.glob("part-*.parquet"))

@@ -16,7 +16,10 @@ import itertools
 import json
 import math
 import tomllib
+import types
+import typing
 from dataclasses import dataclass, fields
+from functools import lru_cache
 from pathlib import Path
 
 from pipeline.scenarios import SCENARIOS, get_scenario
@@ -32,6 +35,13 @@ VEHICLES = {"holonomic": HolonomicVehicle, "unicycle": UnicycleVehicle}
 RUN_KEYS = ("dt", "max_steps")
 DEFAULTS = {"scenario": "paper-case2", "planner.name": "papf", "tracker.name": "oracle",
             "vehicle.name": "holonomic", "run.dt": 0.1}
+# Refused before any run, with the grid's size: a typo such as replicates = 1e9 would
+# otherwise run for years (``papf grid run --max-runs`` raises it).
+MAX_RUNS = 1_000_000
+# An episode keeps per-step arrays of this length at most (1e6 steps at dt = 0.1 s is
+# 28 hours of simulated time).
+MAX_STEPS = 1_000_000
+_INT64 = (-(2**63), 2**63 - 1)
 
 
 class SpecError(ValueError):
@@ -43,6 +53,7 @@ class Cell:
     """One configuration of the grid: dotted parameter → value, in a fixed key order."""
 
     params: tuple[tuple[str, object], ...]
+    index: int = -1  # position in the grid's order
 
     def get(self, key, default=None):
         return dict(self.params).get(key, default)
@@ -56,16 +67,88 @@ class Cell:
         prefix = name + "."
         return {k[len(prefix):]: v for k, v in self.params if k.startswith(prefix)}
 
+    def __eq__(self, other):
+        return isinstance(other, Cell) and self.params == other.params
+
+    def __hash__(self):
+        return hash(self.params)
+
+
+@dataclass(frozen=True)
+class Subgrid:
+    """The axes of one sub-grid (names in order, the last varying fastest)."""
+
+    names: tuple[str, ...]
+    values: tuple[tuple, ...]
+
+    @property
+    def size(self) -> int:
+        return math.prod(len(v) for v in self.values)
+
+    def contains(self, base: dict, params: dict) -> bool:
+        """Whether the cell ``params`` is one of this sub-grid's cells."""
+        keys = set(base) | set(self.names)
+        if set(params) != keys:
+            return False
+        axes = dict(zip(self.names, self.values))
+        for key, value in params.items():
+            allowed = axes.get(key, (base.get(key),))
+            if not any(_canonical(value) == _canonical(a) for a in allowed):
+                return False
+        return True
+
+
+class Cells:
+    """The cells of a grid, generated on demand (memory does not grow with the grid):
+    iterate, ``len`` (counted once), or index (by iterating; for tests and small grids)."""
+
+    def __init__(self, base: dict, subgrids: tuple[Subgrid, ...]):
+        self._base, self._subgrids = base, subgrids
+        self._len = None
+
+    def __iter__(self):
+        index = 0
+        for j, sub in enumerate(self._subgrids):
+            for combo in itertools.product(*sub.values):
+                params = dict(self._base)
+                params.update(zip(sub.names, combo))
+                if any(earlier.contains(self._base, params) for earlier in self._subgrids[:j]):
+                    continue  # already a cell of an earlier sub-grid
+                yield Cell(tuple(sorted(params.items())), index)
+                index += 1
+
+    def __len__(self):
+        if self._len is None:
+            self._len = sum(1 for _ in self)
+        return self._len
+
+    def __getitem__(self, i):
+        if i < 0:
+            i += len(self)
+        for cell in self:
+            if cell.index == i:
+                return cell
+        raise IndexError(i)
+
+    def __eq__(self, other):
+        return isinstance(other, Cells) and self._base == other._base and self._subgrids == other._subgrids
+
 
 @dataclass(frozen=True)
 class GridSpec:
     """A validated grid: its cells, replicates, root seed and the raw spec (for the manifest)."""
 
-    cells: tuple[Cell, ...]
+    base: dict
+    subgrids: tuple[Subgrid, ...]
     replicates: int
     seed: int
     steps: bool
     raw: dict
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def cells(self) -> Cells:
+        return Cells(self.base, self.subgrids)
 
     @property
     def spec_hash(self) -> str:
@@ -80,11 +163,12 @@ class GridSpec:
         """Every parameter some cell sets, and the kind of its values ("number" or "text").
         Subgrids may set different ones; every runs shard carries them all (missing: NaN)."""
         kinds: dict[str, str] = {}
-        for cell in self.cells:
-            for name, value in cell.params:
-                numeric = isinstance(value, (int, float)) and not isinstance(value, bool)
-                if kinds.get(name) != "text":
-                    kinds[name] = "number" if numeric else "text"
+        values = [(k, v) for k, v in self.base.items()]
+        values += [(name, v) for sub in self.subgrids for name, vs in zip(sub.names, sub.values) for v in vs]
+        for name, value in values:
+            numeric = isinstance(value, (int, float)) and not isinstance(value, bool)
+            if kinds.get(name) != "text":
+                kinds[name] = "number" if numeric else "text"
         return kinds
 
 
@@ -92,13 +176,31 @@ def _canonical(value) -> str:
     return json.dumps(value, sort_keys=True, separators=(",", ":"), default=str)
 
 
+def _check_integers(value, where: str) -> None:
+    """Every integer of the spec fits in 64 bits (Parquet columns and seeds are int64)."""
+    if isinstance(value, bool):
+        return
+    if isinstance(value, int) and not _INT64[0] <= value <= _INT64[1]:
+        raise SpecError(f"{where} = {value} does not fit in a 64-bit integer")
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _check_integers(v, f"{where}.{k}" if where else str(k))
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            _check_integers(v, f"{where}[{i}]")
+
+
 def _flatten(base: dict) -> dict:
     """{"planner": {"name": "papf", "eta_p": 20}, "scenario": "x"} → dotted keys."""
+    if not isinstance(base, dict):
+        raise SpecError("base must be a table ([base])")
     flat = {}
     for key, value in base.items():
         if key not in SECTIONS:
             raise SpecError(f"unknown key base.{key}; valid: {', '.join(SECTIONS)}")
         if isinstance(value, dict):
+            if key == "scenario":
+                raise SpecError("base.scenario must be a scenario name, e.g. scenario = \"paper-case1\"")
             for sub, v in value.items():
                 flat[f"{key}.{sub}"] = v
         elif key == "scenario":
@@ -113,17 +215,74 @@ def _valid_fields(factory) -> list[str]:
     return [f.name for f in fields(target) if f.init]
 
 
+@lru_cache(maxsize=None)
+def _field_types(factory) -> dict:
+    target = getattr(factory, "func", factory)
+    hints = typing.get_type_hints(target)
+    return {f.name: hints.get(f.name, object) for f in fields(target) if f.init}
+
+
+def _matches(value, hint) -> bool:
+    """Whether a spec value (TOML: str, int, float, bool, list) can be a field of ``hint``."""
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        return any(_matches(value, h) for h in typing.get_args(hint))
+    if hint is type(None):
+        return value is None
+    if hint is bool:
+        return isinstance(value, bool)
+    if hint is int:
+        return isinstance(value, int) and not isinstance(value, bool)
+    if hint is float:
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    if hint is str:
+        return isinstance(value, str)
+    if origin is tuple:
+        args = typing.get_args(hint)
+        if not isinstance(value, (list, tuple)):
+            return False
+        if len(args) == 2 and args[1] is Ellipsis:
+            return all(_matches(v, args[0]) for v in value)
+        return len(value) == len(args) and all(_matches(v, a) for v, a in zip(value, args))
+    return isinstance(value, (str, int, float, bool))  # an object built from a name or number
+
+
+def _describe(hint) -> str:
+    names = {bool: "true or false", int: "an integer", float: "a number", str: "a string"}
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        return " or ".join(_describe(h) for h in typing.get_args(hint) if h is not type(None))
+    if typing.get_origin(hint) is tuple:
+        return "a list " + str(list(typing.get_args(hint))).replace("<class '", "").replace("'>", "")
+    return names.get(hint, getattr(hint, "__name__", str(hint)))
+
+
+def _check_types(section: str, factory, params: dict) -> None:
+    types_ = _field_types(factory)
+    for key, value in params.items():
+        hint = types_.get(key)
+        if hint is not None and not _matches(value, hint):
+            raise SpecError(f"{section}.{key} must be {_describe(hint)}, got {value!r}")
+
+
+def _name(value, key: str):
+    if not isinstance(value, str):
+        raise SpecError(f"{key} must be a name (a string), got {value!r}")
+    return value
+
+
 def build_stages(cell: Cell):
     """(scenario, planner, tracker, sensor, vehicle, dt, max_steps) of one cell; a
     SpecError names the offending key."""
     try:
-        scenario = get_scenario(cell.get("scenario"))
+        scenario = get_scenario(_name(cell.get("scenario"), "scenario"))
+    except SpecError:
+        raise
     except ValueError as err:
         raise SpecError(f"scenario: {err}") from None
     stages = {}
     for section, registry, make in (("planner", PLANNERS, make_planner), ("tracker", TRACKERS, make_tracker)):
         params = cell.section(section)
-        name = params.pop("name", None)
+        name = _name(params.pop("name", None), f"{section}.name")
         if name not in registry:
             raise SpecError(f"{section}.name: unknown {section} {name!r}; known: {', '.join(registry)}")
         # a key must be a parameter of some registered stage of the section (else it is a
@@ -134,6 +293,7 @@ def build_stages(cell: Cell):
             if key not in known:
                 raise SpecError(f"unknown key {section}.{key}; valid: {', '.join(known)}")
         params = {k: v for k, v in params.items() if k in accepted[name]}
+        _check_types(section, registry[name], params)
         try:
             stages[section] = make(name, **params)
         except ValueError as err:
@@ -143,18 +303,20 @@ def build_stages(cell: Cell):
     for key in sensor_params:
         if key not in valid:
             raise SpecError(f"unknown key sensor.{key}; valid: {', '.join(valid)}")
+    _check_types("sensor", RangeBearingSensor, sensor_params)
     try:
         sensor = RangeBearingSensor(**sensor_params)
     except (TypeError, ValueError) as err:
         raise SpecError(f"sensor: {err}") from None
     vehicle_params = cell.section("vehicle")
-    vehicle_name = vehicle_params.pop("name", "holonomic")
+    vehicle_name = _name(vehicle_params.pop("name", "holonomic"), "vehicle.name")
     if vehicle_name not in VEHICLES:
         raise SpecError(f"vehicle.name: unknown vehicle {vehicle_name!r}; known: {', '.join(VEHICLES)}")
     valid = [f for f in _valid_fields(VEHICLES[vehicle_name]) if f != "name"]
     for key in vehicle_params:
         if key not in valid:
             raise SpecError(f"unknown key vehicle.{key}; valid: {', '.join(valid)}")
+    _check_types("vehicle", VEHICLES[vehicle_name], vehicle_params)
     try:
         vehicle = VEHICLES[vehicle_name](**vehicle_params)
     except (TypeError, ValueError) as err:
@@ -164,11 +326,12 @@ def build_stages(cell: Cell):
         if key not in RUN_KEYS:
             raise SpecError(f"unknown key run.{key}; valid: {', '.join(RUN_KEYS)}")
     dt = run.get("dt", 0.1)
-    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+    if isinstance(dt, bool) or not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
         raise SpecError(f"run.dt must be a positive number of seconds, got {dt!r}")
     max_steps = run.get("max_steps")
-    if max_steps is not None and (not isinstance(max_steps, int) or max_steps <= 0):
-        raise SpecError(f"run.max_steps must be a positive integer, got {max_steps!r}")
+    if max_steps is not None and (isinstance(max_steps, bool) or not isinstance(max_steps, int)
+                                  or not 0 < max_steps <= MAX_STEPS):
+        raise SpecError(f"run.max_steps must be a positive integer of at most {MAX_STEPS:,}, got {max_steps!r}")
     return scenario, stages["planner"], stages["tracker"], sensor, vehicle, float(dt), max_steps
 
 
@@ -177,21 +340,83 @@ def _axes(table, where: str) -> dict:
         raise SpecError(f"{where} must be a table of dotted parameter = [values]")
     axes = {}
     for key, values in table.items():
-        head = key.split(".")[0]
-        if key != "scenario" and head not in SECTIONS:
+        head, _, rest = key.partition(".")
+        if key != "scenario" and (head not in SECTIONS or head == "scenario"):
             raise SpecError(f"unknown axis {key!r} in {where}; axes are 'scenario' or dotted keys of "
                             f"{', '.join(s for s in SECTIONS if s != 'scenario')}")
+        if key != "scenario" and not rest:
+            raise SpecError(f"axis {key!r} in {where} names a section, not a parameter: it would change "
+                            f"nothing; did you mean '{key}.name'?")
         if not isinstance(values, list) or not values:
             raise SpecError(f"{where}.{key!r} must be a non-empty list of values")
-        axes[key] = values
+        canon = [_canonical(v) for v in values]
+        if len(set(canon)) != len(canon):
+            raise SpecError(f"{where}.{key!r} repeats a value: {values!r}")
+        axes[key] = tuple(values)
     return axes
 
 
-def parse_spec(raw: dict) -> GridSpec:
-    """Validate a spec (a dict as read from TOML) and expand it into cells."""
+def _section_configs(base: dict, sub: Subgrid, prefixes: tuple[str, ...]):
+    """The distinct values of the keys starting with ``prefixes`` over the sub-grid's
+    cells: the product of those axes only (the other axes do not change them)."""
+    names = [n for n in sub.names if n.startswith(prefixes)]
+    values = [v for n, v in zip(sub.names, sub.values) if n.startswith(prefixes)]
+    fixed = {k: v for k, v in base.items() if k.startswith(prefixes)}
+    for combo in itertools.product(*values):
+        params = dict(fixed)
+        params.update(zip(names, combo))
+        yield params
+
+
+def _validate(base: dict, subgrids: tuple[Subgrid, ...]) -> list[str]:
+    """Build every distinct stage configuration once (not every cell); refuse axes that
+    change nothing; warn of trackers whose model cannot represent the scenario."""
+    warnings = []
+    takes = {}  # axis key → whether some cell's stage takes it
+    for sub in subgrids:
+        # one probe cell per distinct combination of the section keys, the rest at their first value
+        first = dict(base)
+        first.update({n: v[0] for n, v in zip(sub.names, sub.values)})
+        for prefixes in (("scenario",), ("planner.",), ("tracker.",), ("sensor.",), ("vehicle.",), ("run.",),
+                         ("scenario", "tracker.")):
+            for config in _section_configs(base, sub, prefixes):
+                params = dict(first)
+                params.update(config)
+                scenario, planner, tracker, sensor, vehicle, dt, max_steps = build_stages(Cell(tuple(sorted(params.items()))))
+                planner_fields = set(_valid_fields(PLANNERS[params["planner.name"]]))
+                tracker_fields = set(_valid_fields(TRACKERS[params["tracker.name"]]))
+                measures = getattr(tracker, "needs_measurements", True)
+                for name in sub.names:
+                    section, _, key = name.partition(".")
+                    used = (section == "planner" and key in planner_fields | {"name"}
+                            or section == "tracker" and key in tracker_fields | {"name"}
+                            or section == "sensor" and measures
+                            or section in ("scenario", "vehicle", "run"))
+                    takes[name] = takes.get(name, False) or used
+                if prefixes == ("scenario", "tracker."):
+                    moving = any(o.moving for o in scenario.obstacles)
+                    model = getattr(getattr(tracker, "model", None), "name", None)
+                    if moving and model == "static" and not getattr(tracker, "follows_scenario", False):
+                        warnings.append(f"tracker.model = 'static' on scenario {scenario.name!r}, whose obstacles "
+                                        "move: the filter cannot follow them (model = 'constant-velocity', or leave "
+                                        "it out to follow the scenario)")
+    idle = [name for name, used in takes.items() if not used]
+    if idle:
+        raise SpecError(f"axis {idle[0]!r} changes nothing: no stage of its cells takes it "
+                        "(a planner or tracker without that parameter, or sensor keys with only the oracle)")
+    return sorted(set(warnings))
+
+
+def parse_spec(raw: dict, *, max_runs: int = MAX_RUNS) -> GridSpec:
+    """Validate a spec (a dict as read from TOML) and describe its cells (generated on
+    demand). Refused before any run: unknown keys, wrong types, bad values, axes that
+    change nothing, and grids of more than ``max_runs`` runs."""
+    if not isinstance(raw, dict):
+        raise SpecError("a grid spec must be a table")
     for key in raw:
         if key not in TOP_LEVEL:
             raise SpecError(f"unknown key {key!r}; valid: {', '.join(TOP_LEVEL)}")
+    _check_integers(raw, "")
     replicates = raw.get("replicates", 1)
     if not isinstance(replicates, int) or isinstance(replicates, bool) or replicates < 1:
         raise SpecError(f"replicates must be a positive integer, got {replicates!r}")
@@ -204,30 +429,27 @@ def parse_spec(raw: dict) -> GridSpec:
     base = dict(DEFAULTS)
     base.update(_flatten(raw.get("base", {})))
     top_axes = _axes(raw.get("axes", {}), "axes")
-    subgrids = raw.get("subgrid", [{}])
-    if not isinstance(subgrids, list) or not all(isinstance(g, dict) for g in subgrids):
+    subgrid_tables = raw.get("subgrid", [{}])
+    if not isinstance(subgrid_tables, list) or not all(isinstance(g, dict) for g in subgrid_tables):
         raise SpecError("subgrid must be a list of tables ([[subgrid]])")
-    cells, seen = [], set()
-    for i, sub in enumerate(subgrids):
-        for key in sub:
+    subgrids = []
+    for i, table in enumerate(subgrid_tables):
+        for key in table:
             if key != "axes":
                 raise SpecError(f"unknown key subgrid[{i}].{key}; valid: axes")
         axes = dict(top_axes)
-        axes.update(_axes(sub.get("axes", {}), f"subgrid[{i}].axes"))
-        names = list(axes)
-        for combo in itertools.product(*(axes[n] for n in names)):
-            params = dict(base)
-            params.update(zip(names, combo))
-            cell = Cell(tuple(sorted(params.items())))
-            if cell.cell_id not in seen:
-                seen.add(cell.cell_id)
-                cells.append(cell)
-    for cell in cells:  # every cell must build before anything runs
-        build_stages(cell)
-    return GridSpec(tuple(cells), replicates, seed, steps, raw)
+        axes.update(_axes(table.get("axes", {}), f"subgrid[{i}].axes"))
+        subgrids.append(Subgrid(tuple(axes), tuple(axes.values())))
+    subgrids = tuple(subgrids)
+    upper = sum(sub.size for sub in subgrids) * replicates
+    if upper > max_runs:
+        raise SpecError(f"the grid has {upper:,} runs (cells x replicates), more than the limit of {max_runs:,}; "
+                        "split it, or raise the limit with --max-runs")
+    warnings = _validate(base, subgrids)
+    return GridSpec(base, subgrids, replicates, seed, steps, raw, tuple(warnings))
 
 
-def load_spec(path) -> GridSpec:
+def load_spec(path, *, max_runs: int = MAX_RUNS) -> GridSpec:
     """Read and validate a TOML grid spec."""
     path = Path(path)
     try:
@@ -236,11 +458,13 @@ def load_spec(path) -> GridSpec:
         raise SpecError(f"spec file not found: {path}") from None
     except OSError as err:
         raise SpecError(f"cannot read spec file {path}: {err.strerror or err}") from None
+    except UnicodeDecodeError:
+        raise SpecError(f"spec file {path} is not text (UTF-8)") from None
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise SpecError(f"malformed spec {path}: {err}") from None
-    return parse_spec(raw)
+    return parse_spec(raw, max_runs=max_runs)
 
 
 def scenario_names() -> list[str]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -84,10 +85,46 @@ def test_subgrids_leave_out_combinations():
     ({"axes": {"scenario": ["paper-case3"]}}, "scenario: unknown scenario 'paper-case3'; known: apf-trap, crossing"),
     ({"replicates": 0}, "replicates must be a positive integer"),
     ({"base": {"run": {"max_steps": -5}}}, "run.max_steps must be a positive integer"),
+    # hostile inputs that used to crash, hang or be mislabelled
+    ({"base": {"planner": {"name": ["papf"]}}}, "planner.name must be a name (a string), got ['papf']"),
+    ({"base": {"scenario": ["paper-case1"]}}, "scenario must be a name (a string), got ['paper-case1']"),
+    ({"base": {"vehicle": {"name": ["unicycle"]}}}, "vehicle.name must be a name (a string)"),
+    ({"seed": 2**64}, "seed = 18446744073709551616 does not fit in a 64-bit integer"),
+    ({"base": {"planner": {"name": "papf", "eta_p": "20"}}}, "planner.eta_p must be a number, got '20'"),
+    ({"base": {"sensor": {"sigma_range": "0.5"}}}, "sensor.sigma_range must be a number, got '0.5'"),
+    ({"base": {"vehicle": {"speed": "fast"}}}, "vehicle.speed must be a number, got 'fast'"),
+    ({"base": {"run": {"max_steps": 10**9}}}, "run.max_steps must be a positive integer of at most 1,000,000"),
+    ({"base": {"run": {"max_steps": True}}}, "run.max_steps must be a positive integer"),
+    ({"base": {"run": {"dt": True}}}, "run.dt must be a positive number of seconds, got True"),
+    ({"replicates": 10**9}, "the grid has 1,000,000,000 runs (cells x replicates), more than the limit of 1,000,000"),
+    ({"replicates": 2, "axes": {"planner.eta_p": list(range(1, 1001)), "planner.epsilon": list(range(1, 1001))}},
+     "the grid has 2,000,000 runs (cells x replicates), more than the limit"),
+    ({"axes": {"planner": ["apf", "risk-sampling"]}}, "axis 'planner' in axes names a section, not a parameter"),
+    ({"axes": {"tracker": ["ekf"]}}, "axis 'tracker' in axes names a section"),
+    ({"axes": {"vehicle": ["unicycle"]}}, "axis 'vehicle' in axes names a section"),
+    ({"base": {"planner": {"name": "apf"}}, "axes": {"planner.eta_p": [10.0, 20.0]}},
+     "axis 'planner.eta_p' changes nothing"),
+    ({"axes": {"sensor.sigma_range": [0.25, 0.5]}}, "axis 'sensor.sigma_range' changes nothing"),
+    ({"axes": {"planner.eta_p": [10.0, 10.0]}}, "repeats a value"),
 ])
 def test_bad_specs_are_rejected_before_any_run(raw, message):
-    with pytest.raises(SpecError, match=message.replace("(", r"\(").replace(")", r"\)")):
+    with pytest.raises(SpecError, match=re.escape(message)):
         parse_spec(raw)
+
+
+def test_the_run_limit_can_be_raised_and_cells_are_made_lazily():
+    raw = {"replicates": 3, "axes": {"planner.eta_p": list(range(1, 1001)), "planner.epsilon": list(range(1, 501))}}
+    spec = parse_spec(raw, max_runs=2_000_000)  # 1.5e6 runs: validated without building 5e5 cells
+    cells = iter(spec.cells)
+    first = next(cells)
+    assert first.get("planner.eta_p") == 1 and first.get("planner.epsilon") == 1 and first.index == 0
+    assert next(cells).get("planner.epsilon") == 2
+
+
+def test_a_static_model_on_moving_obstacles_is_a_warning_and_the_default_follows_the_scenario():
+    spec = parse_spec({"base": {"scenario": "crossing", "tracker": {"name": "ekf", "model": "static"}}})
+    assert any("tracker.model = 'static' on scenario 'crossing'" in w for w in spec.warnings)
+    assert not parse_spec({"base": {"scenario": "crossing", "tracker": {"name": "ekf"}}}).warnings
 
 
 def test_shipped_grids_are_valid():
@@ -236,7 +273,8 @@ def test_sigkill_and_rerun_gives_the_uninterrupted_table(tmp_path, backend, unin
     out = tmp_path / "killed"
     written = []
     for shards in (0, 2, 5):  # before anything, then after some shards were written
-        process = _papf(str(spec), "--out", str(out), *backend, "--quiet")
+        # --flush-every 0: every finished chunk is written at once, so there are shards to kill between
+        process = _papf(str(spec), "--out", str(out), *backend, "--quiet", "--flush-every", "0")
         deadline = time.time() + 60
         while time.time() < deadline and process.poll() is None:
             if len(list((out / "runs").glob("part-*.parquet"))) >= shards and (shards or time.time() > deadline - 59.7):
@@ -311,7 +349,9 @@ def test_an_existing_dask_cluster_by_address(tmp_path):
                                str(tmp_path / "cluster"), "--dask", cluster.scheduler_address, "--quiet"],
                               capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
-    pd.testing.assert_frame_equal(table(tmp_path / "cluster")[0], table(tmp_path / "serial")[0])
+    # the same grid written as another file (its spec hash differs): the same table
+    pd.testing.assert_frame_equal(table(tmp_path / "cluster")[0].drop(columns="spec_hash"),
+                                  table(tmp_path / "serial")[0].drop(columns="spec_hash"))
 
 
 @pytest.mark.statistical
@@ -329,3 +369,144 @@ def test_oracle_predictions_are_calibrated(tmp_path):
     checked = table[table["runs"] >= 50]
     assert len(checked) >= 2
     assert ((checked["observed_lo"] <= checked["predicted"]) & (checked["predicted"] <= checked["observed_hi"])).all(), table
+
+
+# --- one runner per directory, and process faults -------------------------------------------
+
+def _children(pid):
+    """Pids of the processes whose parent is ``pid`` (from /proc)."""
+    found = []
+    for stat in os.listdir("/proc"):
+        if stat.isdigit():
+            try:
+                with open(f"/proc/{stat}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid and fields[0] != "Z":
+                found.append(int(stat))
+    return found
+
+
+def _alive(pid):
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def _wait_for(condition, seconds=60):
+    deadline = time.time() + seconds
+    while time.time() < deadline:
+        if condition():
+            return True
+        time.sleep(0.02)
+    return False
+
+
+def _shards(out):
+    return len(list((out / "runs").glob("part-*.parquet")))
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "experiments.cli", *args], capture_output=True, text=True)
+
+
+def test_a_second_runner_is_refused_naming_the_holder_and_no_row_is_lost(tmp_path):
+    spec = write_spec(tmp_path, KILL_SPEC.replace("replicates = 10", "replicates = 40"))  # about a minute
+    out = tmp_path / "busy"
+    first = _papf(str(spec), "--out", str(out), "--workers", "1", "--quiet", "--flush-every", "0")
+    assert _wait_for(lambda: (out / ".papf-lock").exists() and (out / ".papf-lock").read_text())
+    second = _cli("grid", "run", str(spec), "--out", str(out), "--workers", "1", "--quiet")
+    assert second.returncode == 2 and second.stderr.count("\n") == 1, second.stderr
+    assert f"being written by another grid runner (pid {first.pid} on" in second.stderr
+    other = write_spec(tmp_path, KILL_SPEC.replace("replicates = 10", "replicates = 3"), "other.toml")
+    forced = _cli("grid", "run", str(other), "--out", str(out), "--force", "--quiet")  # never under a runner
+    assert forced.returncode == 2 and "being written by another grid runner" in forced.stderr
+    assert first.poll() is None, "the first runner finished before the others were tried"
+    os.killpg(first.pid, signal.SIGTERM)
+    first.wait(timeout=60)
+    resumed = _cli("grid", "run", str(spec), "--out", str(out), "--workers", "2", "--quiet")
+    assert resumed.returncode == 0, resumed.stderr
+    runs = table(out)[0]
+    assert len(runs) == 160 and runs["run_id"].is_unique and (runs["status"] == "ok").all()
+    assert len(pd.read_parquet(out / "runs")) == 160  # no run written twice either
+
+
+def test_runners_started_together_one_runs_and_the_table_is_complete(tmp_path, uninterrupted):
+    spec, expected = uninterrupted
+    out = tmp_path / "race"
+    processes = [subprocess.Popen([sys.executable, "-m", "experiments.cli", "grid", "run", str(spec), "--out",
+                                   str(out), "--workers", "1", "--quiet"], stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.PIPE, text=True) for _ in range(3)]
+    codes = sorted(p.wait(timeout=180) for p in processes)
+    assert codes == [0, 2, 2]
+    pd.testing.assert_frame_equal(table(out)[0], expected)
+    assert len(pd.read_parquet(out / "runs")) == 40
+
+
+def test_a_lock_left_by_a_dead_runner_is_taken_over(tmp_path):
+    (tmp_path / ".papf-lock").write_text(json.dumps({"pid": 999999, "host": "gone", "started": "yesterday"}))
+    report = run_grid(parse_spec(SMALL | {"steps": False}), tmp_path, progress=False)
+    assert report.done == 12
+    assert json.loads((tmp_path / ".papf-lock").read_text())["pid"] == os.getpid()
+
+
+def test_a_directory_of_another_grid_is_refused_without_its_manifest(tmp_path):
+    run_grid(parse_spec(SMALL | {"steps": False}), tmp_path, progress=False)
+    (tmp_path / "manifest.json").unlink()
+    other = parse_spec(SMALL | {"steps": False, "replicates": 2})
+    with pytest.raises(ValueError, match="has no manifest but holds runs of another grid"):
+        run_grid(other, tmp_path, progress=False)
+    assert run_grid(parse_spec(SMALL | {"steps": False}), tmp_path, progress=False).skipped == 12  # its own: resumed
+    for broken in ("{}", "[]", "not json"):
+        (tmp_path / "manifest.json").write_text(broken)
+        with pytest.raises(ValueError, match="is not a papf grid manifest"):
+            run_grid(other, tmp_path, progress=False)
+    assert run_grid(other, tmp_path, force=True, progress=False).done == 8
+
+
+def test_shards_hold_many_runs_whatever_the_number_of_cells(tmp_path):
+    spec = parse_spec({"replicates": 1, "base": {"scenario": "paper-case1", "run": {"max_steps": 3}},
+                       "axes": {"planner.eta_p": [float(v) for v in range(1, 301)]}})
+    run_grid(spec, tmp_path, progress=False, flush_seconds=600)
+    assert _shards(tmp_path) == 1 and len(pd.read_parquet(tmp_path / "runs")) == 300
+
+
+def test_a_killed_worker_costs_at_most_its_runs(tmp_path, uninterrupted):
+    spec, expected = uninterrupted
+    out = tmp_path / "worker"
+    process = subprocess.Popen([sys.executable, "-m", "experiments.cli", "grid", "run", str(spec), "--out", str(out),
+                                "--workers", "2", "--flush-every", "0"], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    assert _wait_for(lambda: _shards(out) >= 1 and len(_children(process.pid)) >= 2)
+    os.kill(_children(process.pid)[-1], signal.SIGKILL)  # one pool worker, mid-run
+    stdout, stderr = process.communicate(timeout=180)
+    assert process.returncode == 0, stderr
+    runs = table(out)[0]
+    assert len(runs) == 40 and runs["run_id"].is_unique
+    ok = runs["status"] == "ok"
+    # retried once: every run is there, and those that ran are exactly the uninterrupted ones
+    pd.testing.assert_frame_equal(runs[ok].reset_index(drop=True), expected[ok].reset_index(drop=True))
+    assert (runs.loc[~ok, "error"].str.contains("died")).all()
+
+
+def test_sigterm_stops_the_workers_and_leaves_a_resumable_directory(tmp_path, uninterrupted):
+    spec, expected = uninterrupted
+    out = tmp_path / "term"
+    process = subprocess.Popen([sys.executable, "-m", "experiments.cli", "grid", "run", str(spec), "--out", str(out),
+                                "--workers", "2", "--quiet", "--flush-every", "0"], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    assert _wait_for(lambda: _shards(out) >= 1 and len(_children(process.pid)) >= 2)
+    workers = _children(process.pid)
+    process.send_signal(signal.SIGTERM)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 128 + signal.SIGTERM
+    assert "rerun the same command to resume" in stderr and stderr.count("\n") == 1, stderr
+    assert _wait_for(lambda: not any(_alive(pid) for pid in workers), 10), "pool workers outlived the runner"
+    written = len(load_results(out)[0])
+    assert 0 < written < 40
+    finish = _cli("grid", "run", str(spec), "--out", str(out), "--workers", "2", "--quiet")
+    assert finish.returncode == 0, finish.stderr
+    pd.testing.assert_frame_equal(table(out)[0], expected)
