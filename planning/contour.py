@@ -19,6 +19,8 @@ by bisection on a branch where that equation is monotone. Between consecutive cr
 points F is monotone, so the set where e^{−F/2} is within e^{−DROP} of its maximum is
 found exactly by bisection, and graded break points (where the density has fallen by
 e^{−1}, e^{−4}, e^{−16}, e^{−64}) let adaptive Gauss–Kronrod see a peak however narrow.
+A window that is one Gaussian bump (a sharp belief's usual shape) is first tried with two
+Gauss–Hermite rules centred on its minimum of F; when they agree, that is the integral.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ import math
 import numba
 import numpy as np
 
-from planning.integrands import COMPLEMENT, GRADIENT
+from planning.integrands import COMPLEMENT, GRADIENT, integrand
 from planning.quadrature import adaptive
 
 DROP = 70.0
@@ -37,7 +39,7 @@ ACCEPT = 1e-10  # see planning.chords.ACCEPT
 _TWO_PI = 2.0 * math.pi
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def mahalanobis(theta, R, sa, sb, da, db):
     """F(θ): squared Mahalanobis distance of the boundary point at angle θ."""
     za = (R * math.cos(theta) - da) / sa
@@ -45,7 +47,7 @@ def mahalanobis(theta, R, sa, sb, da, db):
     return za * za + zb * zb
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _secular(branch, x, A, B):
     """Eberly's secular function on one branch, decreasing in x on the root's bracket."""
     if branch == 0:  # nearest point, first quadrant
@@ -57,7 +59,7 @@ def _secular(branch, x, A, B):
     return (A / x) ** 2 + (B / (1.0 - x)) ** 2 - 1.0  # fourth quadrant, x = 1 − τ
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _root(branch, lo, hi, A, B):
     """Geometric bisection for the root in [lo, hi] (0 < lo ≤ hi), the function ≥ 0 at lo."""
     for _ in range(300):
@@ -71,7 +73,7 @@ def _root(branch, lo, hi, A, B):
     return math.sqrt(lo) * math.sqrt(hi)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def critical_angles(R, sa, sb, da, db, gap, out):
     """Write candidate angles into ``out``: every critical point of F on the circle, and
     the four axis points; returns how many. ``gap`` is 1 − σ_a²/σ_b²."""
@@ -133,13 +135,15 @@ def critical_angles(R, sa, sb, da, db, gap, out):
     return n
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _level_point(inside, outside, level, R, sa, sb, da, db):
     """Bisection for F = level between ``inside`` (F ≤ level) and ``outside`` (F > level),
-    on a stretch where F is monotone."""
-    for _ in range(100):
+    on a stretch where F is monotone; returns a point just beyond it."""
+    start = inside
+    for _ in range(200):
         mid = 0.5 * (inside + outside)
-        if mid == inside or mid == outside:
+        # to 1e-3 of the distance from the start: break points need not be exact
+        if mid == inside or mid == outside or abs(outside - inside) <= 1e-3 * abs(inside - start):
             break
         if mahalanobis(mid, R, sa, sb, da, db) <= level:
             inside = mid
@@ -148,7 +152,7 @@ def _level_point(inside, outside, level, R, sa, sb, da, db):
     return outside
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _integrate(which, R, sa, sb, da, db, gap):
     """∮ of the q (which = 0) or gradient (which = 1) integrand over the windows where
     e^{−(F − F_min)/2} ≥ e^{−DROP}; returns (I0, I1, F_min, converged)."""
@@ -218,8 +222,53 @@ def _integrate(which, R, sa, sb, da, db, gap):
     return total0, total1, fmin, ok
 
 
-@numba.njit(cache=True)
+_X20, _W20 = np.polynomial.hermite_e.hermegauss(20)
+_X32, _W32 = np.polynomial.hermite_e.hermegauss(32)
+_GH_X = np.concatenate([_X20, _X32])
+_GH_W = np.concatenate([_W20, _W32])
+HERMITE_RTOL = 1e-13
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _hermite(kind, centre, sigma, params, n0, n1):
+    a = b = c = 0.0
+    for i in range(n0, n1):
+        x = _GH_X[i]
+        v0, v1, v2 = integrand(kind, centre + sigma * x, params)
+        w = _GH_W[i] * math.exp(0.5 * x * x) * sigma
+        a += w * v0
+        b += w * v1
+        c += w * v2
+    return a, b, c
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _bump(which, params, breaks, count):
+    """The run as one Gaussian bump: two Gauss–Hermite rules centred on its lowest F,
+    with the scale at which a Gaussian falls by DROP at the run's ends; (I0, I1, agreed)."""
+    R, sa, sb, da, db = params[0], params[1], params[2], params[3], params[4]
+    best, centre = math.inf, breaks[0]
+    for j in range(count):
+        f = mahalanobis(breaks[j], R, sa, sb, da, db)
+        if f < best:
+            best, centre = f, breaks[j]
+    if not breaks[0] < centre < breaks[count - 1]:
+        return 0.0, 0.0, False
+    sigma = (breaks[count - 1] - breaks[0]) / (2.0 * math.sqrt(2.0 * DROP))
+    kind = COMPLEMENT if which == 0 else GRADIENT
+    c0, c1, c2 = _hermite(kind, centre, sigma, params, 0, 20)
+    f0, f1, f2 = _hermite(kind, centre, sigma, params, 20, 52)
+    scale = abs(f0) + abs(f1) + (1e-3 * abs(f2) if which == 1 else 0.0)
+    agreed = max(abs(f0 - c0), abs(f1 - c1)) <= HERMITE_RTOL * scale and (
+        which == 0 or abs(f2 - c2) <= HERMITE_RTOL * abs(f2))
+    return f0, f1, agreed
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _run(which, params, breaks, count):
+    bump = _bump(which, params, breaks, count)
+    if bump[2]:
+        return bump[0], bump[1], 0.0, True
     if which == 0:
         value, _, _, error = adaptive(COMPLEMENT, params, breaks, count, RTOL, 0.0)
         return value, 0.0, 0.0, error <= ACCEPT
@@ -227,14 +276,14 @@ def _run(which, params, breaks, count):
     return ga, gb, 0.0, error <= ACCEPT
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def complement(R, sa, sb, da, db, gap):
     """(q, converged) for a mean inside the disk, in the eigenframe (lengths of order 1)."""
     value, _, fmin, ok = _integrate(0, R, sa, sb, da, db, gap)
     return R / (_TWO_PI * sa * sb) * math.exp(-0.5 * fmin) * value, ok
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def gradient(R, sa, sb, da, db, gap):
     """(∂p/∂p_a, ∂p/∂p_b, converged): ∇_p p along the minor and major axes."""
     ga, gb, fmin, ok = _integrate(1, R, sa, sb, da, db, gap)

@@ -19,14 +19,14 @@ import numba
 _SPLIT = 134217729.0  # 2^27 + 1, Veltkamp's splitting constant for doubles
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _split(a):
     c = _SPLIT * a
     high = c - (c - a)
     return high, a - high
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def two_product(a, b):
     """(p, e) with p = fl(a·b) and a·b = p + e exactly (Dekker)."""
     p = a * b
@@ -36,7 +36,7 @@ def two_product(a, b):
     return p, e
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def determinant(sxx, sxy, syy):
     """sxx·syy − sxy², accurate to a few ulps even when it cancels (entries of order 1)."""
     p, e = two_product(sxx, syy)
@@ -44,14 +44,14 @@ def determinant(sxx, sxy, syy):
     return (p - q) + (e - f)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def power_of_two_scale(sxx, syy):
     """An exponent k with 2^{2k} near max(sxx, syy): dividing lengths by 2^k is exact."""
     _, exponent = math.frexp(max(sxx, syy))
     return exponent // 2
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def frame(mx, my, sxx, sxy, syy):
     """(σ_a, σ_b, ua_x, ua_y, d_a, d_b, 1 − ρ, det) for entries already scaled to order 1.
 

@@ -41,7 +41,7 @@ COMPLEMENT_FROM = 0.99
 OK, OUTSIDE_DOMAIN, NOT_CONVERGED = 0, 1, 2
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _scaled_frame(mx, my, sxx, sxy, syy, R):
     """Lengths divided by 2^k (exact), then the eigenframe; also the boundary's distance
     from the mean (> 0: the mean is outside), in the scaled units."""
@@ -53,7 +53,7 @@ def _scaled_frame(mx, my, sxx, sxy, syy, R):
     return k, R, sa, sb, uax, uay, da, db, gap, edge
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _small_disk(R, sa, sb, da, db):
     """(ln(πR² N(0; μ, Σ)), correction factor 1 + c, and the terms of its gradient)
     when the disk is small against Σ; None-like (−inf marker) otherwise."""
@@ -64,13 +64,13 @@ def _small_disk(R, sa, sb, da, db):
     return RR * (g2 + trace) <= SMALL_DISK, RR, ga, gb, g2, trace
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _log_base(R, sa, sb, da, db):
     """ln(πR² N(0; μ, Σ)) = 2 ln R − ln 2 − ln σ_a − ln σ_b − F(0)/2."""
     return 2.0 * math.log(R) - math.log(2.0) - math.log(sa) - math.log(sb) - 0.5 * ((da / sa) ** 2 + (db / sb) ** 2)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def probability_case(mx, my, sxx, sxy, syy, R):
     """(p, q, status) of one validated case."""
     k, R, sa, sb, uax, uay, da, db, gap, edge = _scaled_frame(mx, my, sxx, sxy, syy, R)
@@ -88,10 +88,12 @@ def probability_case(mx, my, sxx, sxy, syy, R):
         p = 1.0 - q
     else:
         q = 1.0 - p
-    return min(max(p, 0.0), 1.0), min(max(q, 0.0), 1.0), OK if ok else NOT_CONVERGED
+    if not (ok and math.isfinite(p) and math.isfinite(q)):  # never a silent NaN
+        return math.nan, math.nan, NOT_CONVERGED
+    return min(max(p, 0.0), 1.0), min(max(q, 0.0), 1.0), OK
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def gradient_case(mx, my, sxx, sxy, syy, R):
     """(∂p/∂x, ∂p/∂y, status) of ∇_p p for one validated case."""
     k, R, sa, sb, uax, uay, da, db, gap, edge = _scaled_frame(mx, my, sxx, sxy, syy, R)
@@ -114,10 +116,12 @@ def gradient_case(mx, my, sxx, sxy, syy, R):
     # back to the (x, y) frame; the major axis is (ua_y, −ua_x); undo the length scale
     gx = math.ldexp(grad_a * uax + grad_b * uay, -k)
     gy = math.ldexp(grad_a * uay - grad_b * uax, -k)
-    return gx, gy, OK if ok else NOT_CONVERGED
+    if not (ok and math.isfinite(gx) and math.isfinite(gy)):  # never a silent NaN
+        return math.nan, math.nan, NOT_CONVERGED
+    return gx, gy, OK
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def probability(mu, cov, radius, complement, rows, out, status):
     """p (or q) of the cases ``rows`` of a flat validated batch into ``out``/``status``."""
     for j in range(rows.shape[0]):
@@ -127,7 +131,7 @@ def probability(mu, cov, radius, complement, rows, out, status):
         status[i] = code
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def gradient(mu, cov, radius, rows, out, status):
     """∇_p p of the cases ``rows`` of a flat validated batch into ``out`` (n, 2)."""
     for j in range(rows.shape[0]):

@@ -17,7 +17,7 @@ from planning.normal import LOG_SQRT_2PI, log_chord
 CHORD, COMPLEMENT, GRADIENT = 0, 1, 2
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def log_chord_integrand(t_minus_da, h, h_minus_db, sa, sb, db):
     """ln(φ_a(t) D(h)): minor-axis density at t times the probability across the chord
     of half-length h, from the differences t − d_a and h − |d_b| formed by the caller."""
@@ -25,7 +25,7 @@ def log_chord_integrand(t_minus_da, h, h_minus_db, sa, sb, db):
     return -0.5 * za * za - math.log(sa) - LOG_SQRT_2PI + log_chord(h, db, sb, h_minus_db)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def chord_offsets(s, R, da, db):
     """(t − d_a, h, h − |d_b|) at t = R sin s, h = R cos s, without cancellation near the
     circle's edge: R − t = 2R sin²((π/2 − s)/2), R − h = 2R sin²(s/2)."""
@@ -41,7 +41,7 @@ def chord_offsets(s, R, da, db):
     return t_minus_da, h, h_minus_db
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def integrand(kind, x, params):
     """The integrand ``kind`` at x; params = (R, σ_a, σ_b, d_a, d_b, peak)."""
     R, sa, sb, da, db, peak = params[0], params[1], params[2], params[3], params[4], params[5]

@@ -19,7 +19,7 @@ _SQRT_HALF = math.sqrt(0.5)
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(10)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def log_ndtr(z):
     """ln Φ(z): erfc where it is representable, the asymptotic series below z = −20.
 
@@ -39,7 +39,7 @@ def log_ndtr(z):
     return -0.5 * z * z - LOG_SQRT_2PI - math.log(-z) + math.log(total)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def log_chord(h, d, sigma, h_minus_d):
     """ln(Φ((h − |d|)/σ) − Φ((−h − |d|)/σ)) for h ≥ 0: the probability that a normal
     variable of mean d and standard deviation σ lies in [−h, h]; −inf at h = 0.

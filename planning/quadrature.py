@@ -59,7 +59,7 @@ _NODES, _WK, _WG = kronrod_rule(7)
 MAX_INTERVALS = 200
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _rule(kind, params, a, b):
     """Kronrod estimates of the three components on [a, b] and the Gauss–Kronrod
     differences."""
@@ -74,18 +74,31 @@ def _rule(kind, params, a, b):
         g0 += _WG[i] * v0
         g1 += _WG[i] * v1
         g2 += _WG[i] * v2
-    return half * k0, half * k1, half * k2, abs(half * (k0 - g0)), abs(half * (k1 - g1)), abs(half * (k2 - g2))
+    return (half * k0, half * k1, half * k2, _error(half * k0, half * (k0 - g0)), _error(half * k1, half * (k1 - g1)),
+            _error(half * k2, half * (k2 - g2)))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
+def _error(value, difference):
+    """QUADPACK's estimate of the Kronrod value's error from the Gauss–Kronrod difference,
+    |I| min(1, (200 |K − G| / |I|)^1.5): the Kronrod rule converges much faster than the
+    Gauss rule it is compared with, so |K − G| itself overstates the error by orders of
+    magnitude once the integrand is resolved."""
+    d = abs(difference)
+    v = abs(value)
+    if v == 0.0 or d == 0.0:
+        return d
+    return v * min(1.0, (200.0 * d / v) ** 1.5)
+
+
+@numba.njit(cache=True, error_model="numpy")
 def adaptive(kind, params, breaks, count, rtol, floor):
     """∫ f over [breaks[0], breaks[count − 1]], split at every break point.
 
     Components 0 and 1 are judged together against |I0| + |I1| + floor·|I2|, component 2
     against |I2|; the sum over sub-intervals of the Gauss–Kronrod differences, so scaled,
     must be below ``rtol``, or the sub-intervals run out (``MAX_INTERVALS``). Returns
-    (I0, I1, I2, error): the error is that sum, an overestimate for smooth integrands
-    (it is the error of the Gauss rule, not of the Kronrod value returned).
+    (I0, I1, I2, error), the error being that sum (QUADPACK's estimate, :func:`_error`).
     """
     a = np.empty(MAX_INTERVALS)
     b = np.empty(MAX_INTERVALS)
