@@ -356,50 +356,52 @@ def _axes(table, where: str) -> dict:
     return axes
 
 
-def _section_configs(base: dict, sub: Subgrid, prefixes: tuple[str, ...]):
-    """The distinct values of the keys starting with ``prefixes`` over the sub-grid's
-    cells: the product of those axes only (the other axes do not change them)."""
-    names = [n for n in sub.names if n.startswith(prefixes)]
-    values = [v for n, v in zip(sub.names, sub.values) if n.startswith(prefixes)]
-    fixed = {k: v for k, v in base.items() if k.startswith(prefixes)}
-    for combo in itertools.product(*values):
-        params = dict(fixed)
-        params.update(zip(names, combo))
-        yield params
+NAME_KEYS = ("scenario", "planner.name", "tracker.name", "vehicle.name")
+
+
+def _probes(base: dict, sub: Subgrid):
+    """The cells that validation builds: every combination of the name axes (scenario,
+    planner, tracker, vehicle: they decide which keys a cell's stages take), and with
+    each, every value of every other axis in turn (the rest at their first value). That
+    is the sum of the other axes' lengths per name combination, not their product."""
+    axes = dict(zip(sub.names, sub.values))
+    names = [n for n in sub.names if n in NAME_KEYS]
+    others = [n for n in sub.names if n not in NAME_KEYS]
+    first = dict(base)
+    first.update({n: v[0] for n, v in axes.items()})
+    for combo in itertools.product(*(axes[n] for n in names)):
+        probe = dict(first)
+        probe.update(zip(names, combo))
+        yield probe, None
+        for name in others:
+            for value in axes[name][1:]:
+                yield {**probe, name: value}, name
 
 
 def _validate(base: dict, subgrids: tuple[Subgrid, ...]) -> list[str]:
-    """Build every distinct stage configuration once (not every cell); refuse axes that
-    change nothing; warn of trackers whose model cannot represent the scenario."""
+    """Build the probe cells of every sub-grid (:func:`_probes`); refuse axes that change
+    nothing; warn of trackers whose model cannot represent the scenario."""
     warnings = []
     takes = {}  # axis key → whether some cell's stage takes it
     for sub in subgrids:
-        # one probe cell per distinct combination of the section keys, the rest at their first value
-        first = dict(base)
-        first.update({n: v[0] for n, v in zip(sub.names, sub.values)})
-        for prefixes in (("scenario",), ("planner.",), ("tracker.",), ("sensor.",), ("vehicle.",), ("run.",),
-                         ("scenario", "tracker.")):
-            for config in _section_configs(base, sub, prefixes):
-                params = dict(first)
-                params.update(config)
-                scenario, planner, tracker, sensor, vehicle, dt, max_steps = build_stages(Cell(tuple(sorted(params.items()))))
-                planner_fields = set(_valid_fields(PLANNERS[params["planner.name"]]))
-                tracker_fields = set(_valid_fields(TRACKERS[params["tracker.name"]]))
-                measures = getattr(tracker, "needs_measurements", True)
-                for name in sub.names:
-                    section, _, key = name.partition(".")
-                    used = (section == "planner" and key in planner_fields | {"name"}
-                            or section == "tracker" and key in tracker_fields | {"name"}
-                            or section == "sensor" and measures
-                            or section in ("scenario", "vehicle", "run"))
-                    takes[name] = takes.get(name, False) or used
-                if prefixes == ("scenario", "tracker."):
-                    moving = any(o.moving for o in scenario.obstacles)
-                    model = getattr(getattr(tracker, "model", None), "name", None)
-                    if moving and model == "static" and not getattr(tracker, "follows_scenario", False):
-                        warnings.append(f"tracker.model = 'static' on scenario {scenario.name!r}, whose obstacles "
-                                        "move: the filter cannot follow them (model = 'constant-velocity', or leave "
-                                        "it out to follow the scenario)")
+        for params, _ in _probes(base, sub):
+            scenario, planner, tracker, sensor, vehicle, dt, max_steps = build_stages(Cell(tuple(sorted(params.items()))))
+            planner_fields = set(_valid_fields(PLANNERS[params["planner.name"]]))
+            tracker_fields = set(_valid_fields(TRACKERS[params["tracker.name"]]))
+            measures = getattr(tracker, "needs_measurements", True)
+            for name in sub.names:
+                section, _, key = name.partition(".")
+                used = (section == "planner" and key in planner_fields | {"name"}
+                        or section == "tracker" and key in tracker_fields | {"name"}
+                        or section == "sensor" and measures
+                        or section in ("scenario", "vehicle", "run"))
+                takes[name] = takes.get(name, False) or used
+            moving = any(o.moving for o in scenario.obstacles)
+            model = getattr(getattr(tracker, "model", None), "name", None)
+            if moving and model == "static" and not getattr(tracker, "follows_scenario", False):
+                warnings.append(f"tracker.model = 'static' on scenario {scenario.name!r}, whose obstacles "
+                                "move: the filter cannot follow them (model = 'constant-velocity', or leave "
+                                "it out to follow the scenario)")
     idle = [name for name, used in takes.items() if not used]
     if idle:
         raise SpecError(f"axis {idle[0]!r} changes nothing: no stage of its cells takes it "
