@@ -113,10 +113,20 @@ def mp_isotropic_probability(mu, sigma: float, radius: float, *, complement=Fals
         s, R = mpmath.mpf(float(sigma)), mpmath.mpf(float(radius))
         a, b = mpmath.sqrt(mx * mx + my * my) / s, R / s
 
+        def scaled_i0(z):
+            """e^{−z} I₀(z); for z > 1e4 its asymptotic series (terms below 1e−25)."""
+            if z <= 10_000:
+                return mpmath.exp(-z) * mpmath.besseli(0, z)
+            total, term = mpmath.mpf(1), mpmath.mpf(1)
+            for k in range(1, 7):
+                term *= (2 * k - 1) ** 2 / (8 * k * z)
+                total += term
+            return total / mpmath.sqrt(2 * mpmath.pi * z)
+
         def f(x):
             if a == 0:
                 return x * mpmath.exp(-x * x / 2)
-            return x * mpmath.exp(-(x - a) ** 2 / 2 - a * x) * mpmath.besseli(0, a * x)
+            return x * mpmath.exp(-(x - a) ** 2 / 2) * scaled_i0(a * x)
 
         lo, hi = (mpmath.mpf(0), b) if not complement else (b, max(a, b) + 60)
         points = {lo, hi}
