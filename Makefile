@@ -20,13 +20,13 @@ run: $(STAMP)
 	$(BIN)/papf grid run --out $(OUT)/grid
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2
 
 paper: $(STAMP)
 	$(BIN)/papf paper --out $(OUT)/paper
 
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -q -m "not statistical"
+	$(BIN)/python -m pytest -q -n 2 -m "not statistical"
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/collision_probability.py
