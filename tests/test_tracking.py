@@ -464,3 +464,16 @@ def test_risk_sampling_predicts_moving_obstacles_along_its_rollouts():
     still = planner.command(*args, velocities=np.zeros((1, 2)), velocity_covs=np.zeros((1, 2, 2)),
                             cross_covs=np.zeros((1, 2, 2)))
     assert still.heading == static.heading  # zero velocity is the static case
+
+
+def test_the_default_model_follows_the_scenario_and_the_row_records_it():
+    # a static model on 2 m/s obstacles was silent; "auto" takes constant velocity there
+    moving = run_episode(get_scenario("crossing"), ProbabilisticAPF(), seed=1, tracker=make_tracker("ekf"), max_steps=30)
+    assert moving.summary["tracker_model"] == "constant-velocity"
+    static = run_episode(get_scenario("paper-case1"), ProbabilisticAPF(), seed=1, tracker=make_tracker("ekf"), max_steps=30)
+    assert static.summary["tracker_model"] == "static"
+    asked = run_episode(get_scenario("crossing"), ProbabilisticAPF(), seed=1, tracker=make_tracker("ekf", model="static"),
+                        max_steps=30)
+    assert asked.summary["tracker_model"] == "static"
+    oracle = run_episode(get_scenario("crossing"), ProbabilisticAPF(), seed=1, max_steps=30)
+    assert oracle.summary["tracker_model"] == "prior"
