@@ -7,6 +7,8 @@ STAMP := $(VENV)/.installed
 OUT ?= results
 
 .PHONY: run test test-fast bench paper clean
+# (clean also drops numba's caches: a cached kernel keeps the code of the modules it calls
+# as they were when it was compiled)
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -36,3 +38,4 @@ bench: $(STAMP)
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache
+	find . -path ./$(VENV) -prune -o \( -name '*.nbi' -o -name '*.nbc' \) -print | xargs rm -f
