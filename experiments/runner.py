@@ -78,11 +78,16 @@ class RunTask:
     replicate: int
 
 
+def _row_head(task: RunTask, spec_hash: str, status: str, error: str) -> dict:
+    """The columns every row starts with: identity, status, and the cell's parameters."""
+    return {"run_id": task.run_id, "cell_id": task.cell.cell_id, "cell_index": task.cell.index,
+            "replicate": task.replicate, "spec_hash": spec_hash, "status": status, "error": error,
+            **dict(task.cell.params)}
+
+
 def run_one(task: RunTask, root_seed: int, keep_steps: bool, spec_hash: str = ""):
     """One run: (row, steps or None). A run that raises becomes a row with status "error"."""
-    params = dict(task.cell.params)
-    row = {"run_id": task.run_id, "cell_id": task.cell.cell_id, "cell_index": task.cell.index,
-           "replicate": task.replicate, "spec_hash": spec_hash, "status": "ok", "error": "", **params}
+    row = _row_head(task, spec_hash, "ok", "")
     start = time.perf_counter()
     steps = None
     try:
@@ -106,9 +111,7 @@ def run_chunk(tasks, root_seed, keep_steps, spec_hash=""):
 
 def error_row(task: RunTask, spec_hash: str, message: str) -> dict:
     """The row of a run that could not be carried out (its worker died)."""
-    return {"run_id": task.run_id, "cell_id": task.cell.cell_id, "cell_index": task.cell.index,
-            "replicate": task.replicate, "spec_hash": spec_hash, "status": "error", "error": message,
-            **dict(task.cell.params), "wall_time_s": float("nan")}
+    return {**_row_head(task, spec_hash, "error", message), "wall_time_s": float("nan")}
 
 
 def package_versions() -> dict:
@@ -186,7 +189,8 @@ class GridDirectory:
 
     def _shard_hashes(self) -> set:
         hashes = set()
-        for shard in sorted(self.runs.glob("part-*.parquet"))[:1] + sorted(self.runs.glob("part-*.parquet"))[-1:]:
+        shards = sorted(self.runs.glob("part-*.parquet"))
+        for shard in shards[:1] + shards[-1:]:
             try:
                 frame = pd.read_parquet(shard, columns=["spec_hash"])
             except (KeyError, ValueError, OSError):

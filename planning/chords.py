@@ -27,16 +27,14 @@ import numba
 import numpy as np
 
 from planning.integrands import CHORD, log_chord_integrand
+from planning.quadrature import HERMITE_W as _GH_W
+from planning.quadrature import HERMITE_X as _GH_X
 from planning.quadrature import adaptive
 
 DROP = 70.0
 # Two Gauss–Hermite rules (20 and 32 nodes) for a window that is a Gaussian bump: when
 # they agree to ``HERMITE_RTOL`` the integral is taken from them (most tracked cases),
 # otherwise the adaptive rule decides.
-_X20, _W20 = np.polynomial.hermite_e.hermegauss(20)
-_X32, _W32 = np.polynomial.hermite_e.hermegauss(32)
-_GH_X = np.concatenate([_X20, _X32])
-_GH_W = np.concatenate([_W20, _W32])
 HERMITE_RTOL = 1e-13
 RTOL = 1e-11
 # Accept the integral when the (pessimistic) Gauss–Kronrod error sum is below this: the

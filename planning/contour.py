@@ -31,6 +31,8 @@ import numba
 import numpy as np
 
 from planning.integrands import COMPLEMENT, GRADIENT, integrand
+from planning.quadrature import HERMITE_W as _GH_W
+from planning.quadrature import HERMITE_X as _GH_X
 from planning.quadrature import adaptive
 
 DROP = 70.0
@@ -222,10 +224,6 @@ def _integrate(which, R, sa, sb, da, db, gap):
     return total0, total1, fmin, ok
 
 
-_X20, _W20 = np.polynomial.hermite_e.hermegauss(20)
-_X32, _W32 = np.polynomial.hermite_e.hermegauss(32)
-_GH_X = np.concatenate([_X20, _X32])
-_GH_W = np.concatenate([_W20, _W32])
 HERMITE_RTOL = 1e-13
 
 

@@ -56,6 +56,12 @@ def kronrod_rule(n: int = 7) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 _NODES, _WK, _WG = kronrod_rule(7)
+# Probabilists' Gauss–Hermite rules of 20 and 32 nodes, one table (nodes 0:20, then
+# 20:52): two rules for an integrand that is a Gaussian bump times a smooth factor.
+_X20, _W20 = np.polynomial.hermite_e.hermegauss(20)
+_X32, _W32 = np.polynomial.hermite_e.hermegauss(32)
+HERMITE_X = np.concatenate([_X20, _X32])
+HERMITE_W = np.concatenate([_W20, _W32])
 MAX_INTERVALS = 200
 
 
