@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from experiments.columns import run_columns
 from experiments.spec import Cell, GridSpec, build_stages
 from pipeline.episode import run_episode
 
@@ -71,6 +72,13 @@ def run_seed(root_seed: int, scenario: str, replicate: int) -> np.random.SeedSeq
     return np.random.SeedSequence(root_seed, spawn_key=(zlib.crc32(scenario.encode()), replicate))
 
 
+def world_id(root_seed: int, scenario: str, replicate: int) -> str:
+    """The key of a run's world: the arguments of :func:`run_seed`. Every run with the
+    same key (every planner, tracker, noise level ... of one replicate) sees the same true
+    obstacles and the same noise streams, so they are one statistical unit, not several."""
+    return f"{root_seed}:{scenario}:{replicate}"
+
+
 @dataclass(frozen=True)
 class RunTask:
     run_id: str
@@ -78,20 +86,34 @@ class RunTask:
     replicate: int
 
 
-def _row_head(task: RunTask, spec_hash: str, status: str, error: str) -> dict:
-    """The columns every row starts with: identity, status, and the cell's parameters."""
+def _row_head(task: RunTask, root_seed: int, spec_hash: str, status: str, error: str, stages=None) -> dict:
+    """The columns every row starts with: identity, world, status, and the effective
+    parameters of the stages built for it (the cell's spec values if they could not be built)."""
+    if stages is None:
+        try:
+            stages = build_stages(task.cell)
+        except ValueError:
+            stages = None
+    params = run_columns(task.cell, *stages) if stages is not None else dict(task.cell.params)
+    scenario = str(task.cell.get("scenario"))
     return {"run_id": task.run_id, "cell_id": task.cell.cell_id, "cell_index": task.cell.index,
-            "replicate": task.replicate, "spec_hash": spec_hash, "status": status, "error": error,
-            **dict(task.cell.params)}
+            "replicate": task.replicate, "world_id": world_id(root_seed, scenario, task.replicate),
+            "spec_hash": spec_hash, "status": status, "error": error, **params}
 
 
 def run_one(task: RunTask, root_seed: int, keep_steps: bool, spec_hash: str = ""):
     """One run: (row, steps or None). A run that raises becomes a row with status "error"."""
-    row = _row_head(task, spec_hash, "ok", "")
     start = time.perf_counter()
     steps = None
     try:
-        scenario, planner, tracker, sensor, vehicle, dt, max_steps = build_stages(task.cell)
+        stages = build_stages(task.cell)
+    except ValueError as err:
+        row = _row_head(task, root_seed, spec_hash, "error", f"{type(err).__name__}: {err}")
+        row["wall_time_s"] = time.perf_counter() - start
+        return row, None
+    row = _row_head(task, root_seed, spec_hash, "ok", "", stages)
+    try:
+        scenario, planner, tracker, sensor, vehicle, dt, max_steps = stages
         episode = run_episode(scenario, planner, seed=run_seed(root_seed, scenario.name, task.replicate),
                               tracker=tracker, sensor=sensor, vehicle=vehicle, dt=dt, max_steps=max_steps)
         row.update({k: v for k, v in episode.summary.items() if k not in IDENTITY})
@@ -109,9 +131,9 @@ def run_chunk(tasks, root_seed, keep_steps, spec_hash=""):
     return [run_one(task, root_seed, keep_steps, spec_hash) for task in tasks]
 
 
-def error_row(task: RunTask, spec_hash: str, message: str) -> dict:
+def error_row(task: RunTask, root_seed: int, spec_hash: str, message: str) -> dict:
     """The row of a run that could not be carried out (its worker died)."""
-    return {**_row_head(task, spec_hash, "error", message), "wall_time_s": float("nan")}
+    return {**_row_head(task, root_seed, spec_hash, "error", message), "wall_time_s": float("nan")}
 
 
 def package_versions() -> dict:
@@ -419,7 +441,7 @@ def _run(spec, directory, executor, make, force, retry_failed, progress, flush_s
                         retry_queue.extend(([task], 1) for task in chunk)
                         continue
                     message = f"{type(err).__name__}: the worker running it died twice ({err})"
-                    results = [(error_row(task, spec.spec_hash, message), None) for task in chunk]
+                    results = [(error_row(task, spec.seed, spec.spec_hash, message), None) for task in chunk]
                 writer.add(results)
                 failed += sum(r["status"] != "ok" for r, _ in results)
                 done += len(results)

@@ -18,11 +18,12 @@ import math
 import tomllib
 import types
 import typing
-from dataclasses import dataclass, fields
+from dataclasses import MISSING, dataclass, fields
 from functools import lru_cache
 from pathlib import Path
 
-from pipeline.scenarios import SCENARIOS, get_scenario
+from experiments.columns import column_kinds, run_columns
+from pipeline.scenarios import get_scenario
 from pipeline.vehicles import HolonomicVehicle, UnicycleVehicle
 from planning.registry import PLANNERS, make_planner
 from tracking.registry import TRACKERS, make_tracker
@@ -145,6 +146,9 @@ class GridSpec:
     steps: bool
     raw: dict
     warnings: tuple[str, ...] = ()
+    # every parameter column a run of the grid writes, and the kind of its values
+    # ("number" or "text"): the effective parameters of every stage (experiments.columns)
+    parameters: dict = None
 
     @property
     def cells(self) -> Cells:
@@ -157,19 +161,6 @@ class GridSpec:
     @property
     def runs(self) -> int:
         return len(self.cells) * self.replicates
-
-    @property
-    def parameters(self) -> dict[str, str]:
-        """Every parameter some cell sets, and the kind of its values ("number" or "text").
-        Subgrids may set different ones; every runs shard carries them all (missing: NaN)."""
-        kinds: dict[str, str] = {}
-        values = [(k, v) for k, v in self.base.items()]
-        values += [(name, v) for sub in self.subgrids for name, vs in zip(sub.names, sub.values) for v in vs]
-        for name, value in values:
-            numeric = isinstance(value, (int, float)) and not isinstance(value, bool)
-            if kinds.get(name) != "text":
-                kinds[name] = "number" if numeric else "text"
-        return kinds
 
 
 def _canonical(value) -> str:
@@ -383,9 +374,13 @@ def _validate(base: dict, subgrids: tuple[Subgrid, ...]) -> list[str]:
     nothing; warn of trackers whose model cannot represent the scenario."""
     warnings = []
     takes = {}  # axis key → whether some cell's stage takes it
+    columns = []  # the run columns of every probe: every name combination, every value
     for sub in subgrids:
         for params, _ in _probes(base, sub):
-            scenario, planner, tracker, sensor, vehicle, dt, max_steps = build_stages(Cell(tuple(sorted(params.items()))))
+            cell = Cell(tuple(sorted(params.items())))
+            stages = build_stages(cell)
+            columns.append(run_columns(cell, *stages))
+            scenario, planner, tracker, sensor, vehicle, dt, max_steps = stages
             planner_fields = set(_valid_fields(PLANNERS[params["planner.name"]]))
             tracker_fields = set(_valid_fields(TRACKERS[params["tracker.name"]]))
             measures = getattr(tracker, "needs_measurements", True)
@@ -406,7 +401,104 @@ def _validate(base: dict, subgrids: tuple[Subgrid, ...]) -> list[str]:
     if idle:
         raise SpecError(f"axis {idle[0]!r} changes nothing: no stage of its cells takes it "
                         "(a planner or tracker without that parameter, or sensor keys with only the oracle)")
-    return sorted(set(warnings))
+    return sorted(set(warnings)), column_kinds(columns)
+
+
+def _factory_defaults(registry, name: str) -> tuple[tuple[str, object], ...]:
+    """(field, default) of a registered stage's constructor, the registry's own keywords
+    (``papf-exact``'s ``exact = True``) applied."""
+    factory = registry[name]
+    target = getattr(factory, "func", factory)
+    defaults = {}
+    for f in fields(target):
+        if not f.init or f.name == "name":
+            continue
+        if f.default is not MISSING:
+            defaults[f.name] = f.default
+        elif f.default_factory is not MISSING:
+            defaults[f.name] = repr(f.default_factory())
+        else:
+            defaults[f.name] = None
+    defaults.update(getattr(factory, "keywords", None) or {})
+    return tuple(sorted(defaults.items()))
+
+
+@lru_cache(maxsize=None)
+def _template(scenario: str, planner: str, tracker: str, vehicle: str) -> tuple:
+    """The (key, default) pairs that make up the configuration of a cell with these names:
+    every field of its planner, tracker and vehicle, the sensor's only when the tracker
+    takes measurements, and the run's."""
+    keys = []
+    for section, registry, name in (("planner", PLANNERS, planner), ("tracker", TRACKERS, tracker),
+                                    ("vehicle", VEHICLES, vehicle)):
+        keys += [(f"{section}.{k}", v) for k, v in _factory_defaults(registry, name)]
+    target = getattr(TRACKERS[tracker], "func", TRACKERS[tracker])
+    if getattr(target, "needs_measurements", True):
+        keys += [(f"sensor.{f.name}", f.default) for f in fields(RangeBearingSensor) if f.init]
+    keys += [("run.dt", 0.1), ("run.max_steps", None)]
+    return tuple(keys)
+
+
+def configuration(params: dict) -> tuple:
+    """What a cell runs, as a hashable key: its names, and every parameter its stages take
+    whose value is not the default. Keys that no stage of the cell takes are left out, so
+    two cells that differ only in those (or in spelling a default) run the same configuration."""
+    names = (params.get("scenario"), params.get("planner.name"), params.get("tracker.name"),
+             params.get("vehicle.name", "holonomic"))
+    defaults = _template_defaults(*names)
+    values = []
+    for key, value in params.items():
+        if key in defaults and value != defaults[key]:
+            values.append((key, tuple(value) if isinstance(value, list) else value))
+    return names + tuple(sorted(values))
+
+
+@lru_cache(maxsize=None)
+def _template_defaults(*names) -> dict:
+    return {key: (list(v) if isinstance(v, tuple) else v) for key, v in _template(*names)}
+
+
+def _refuse_duplicates(base: dict, subgrids: tuple[Subgrid, ...]) -> None:
+    """Refuse a grid two of whose cells run the same configuration (:func:`configuration`):
+    their runs would share seeds and be counted as independent. The message names the
+    cells and what tells them apart. Within one sub-grid this is read off its axes (an
+    axis that some name combination does not take, with two values or more); across
+    sub-grids every cell's configuration is compared."""
+    for sub in subgrids:
+        axes = dict(zip(sub.names, sub.values))
+        name_axes = [n for n in sub.names if n in NAME_KEYS]
+        for combo in itertools.product(*(axes[n] for n in name_axes)):
+            params = {**base, **dict(zip(name_axes, combo))}
+            names = (params.get("scenario"), params.get("planner.name"), params.get("tracker.name"),
+                     params.get("vehicle.name", "holonomic"))
+            taken = _template_defaults(*names)
+            where = ", ".join(f"{n} = {v!r}" for n, v in zip(name_axes, combo))
+            for key, values in axes.items():
+                if key in NAME_KEYS or len(values) < 2:
+                    continue
+                if key not in taken:
+                    raise SpecError(f"the cells with {where or 'the base names'} and {key} = {values[0]!r} / "
+                                    f"{values[1]!r} run the same configuration: no stage of theirs takes {key}; "
+                                    "move that axis into a [[subgrid]] with the stages that take it")
+                plain = [tuple(v) if isinstance(v, list) else v for v in values]
+                if len(set(plain)) < len(plain):
+                    raise SpecError(f"{key} = {values!r} has two equal values (such as 20 and 20.0): "
+                                    "their cells would run the same configuration")
+    if len(subgrids) < 2:
+        return
+    seen: dict = {}
+    for cell in Cells(base, subgrids):
+        key = configuration(dict(cell.params))
+        first = seen.setdefault(key, cell)
+        if first is not cell:
+            a, b = dict(first.params), dict(cell.params)
+            differ = sorted(k for k in set(a) | set(b) if _canonical(a.get(k)) != _canonical(b.get(k)))
+            taken = _template_defaults(*key[:4])
+            idle = [k for k in differ if k not in taken]
+            why = (f"no stage of theirs takes {', '.join(idle)}; move that axis into a [[subgrid]] with the "
+                   "stages that take it" if idle else "their values are equal (or the default)")
+            what = ", ".join(f"{k} = {a.get(k)!r} / {b.get(k)!r}" for k in differ)
+            raise SpecError(f"cells {first.index} and {cell.index} run the same configuration ({what}): {why}")
 
 
 def parse_spec(raw: dict, *, max_runs: int = MAX_RUNS) -> GridSpec:
@@ -447,8 +539,9 @@ def parse_spec(raw: dict, *, max_runs: int = MAX_RUNS) -> GridSpec:
     if upper > max_runs:
         raise SpecError(f"the grid has {upper:,} runs (cells x replicates), more than the limit of {max_runs:,}; "
                         "split it, or raise the limit with --max-runs")
-    warnings = _validate(base, subgrids)
-    return GridSpec(base, subgrids, replicates, seed, steps, raw, tuple(warnings))
+    warnings, parameters = _validate(base, subgrids)
+    _refuse_duplicates(base, subgrids)
+    return GridSpec(base, subgrids, replicates, seed, steps, raw, tuple(warnings), parameters)
 
 
 def load_spec(path, *, max_runs: int = MAX_RUNS) -> GridSpec:
@@ -468,6 +561,3 @@ def load_spec(path, *, max_runs: int = MAX_RUNS) -> GridSpec:
         raise SpecError(f"malformed spec {path}: {err}") from None
     return parse_spec(raw, max_runs=max_runs)
 
-
-def scenario_names() -> list[str]:
-    return list(SCENARIOS)

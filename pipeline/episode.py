@@ -63,6 +63,7 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
     if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
     world_rng, sensor_rng, tracker_rng, planner_rng = rng.spawn(4)
+    planner_state = planner_rng.bit_generator.state
     tracker = OracleTracker() if tracker is None else tracker
     if getattr(tracker, "needs_measurements", True):
         sensor = RangeBearingSensor() if sensor is None else sensor
@@ -139,6 +140,13 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
         "final_distance_m": float(math.hypot(state.x - goal[0], state.y - goal[1])),
     }
     summary.update(metrics.episode_metrics(steps, n, dt, scenario.danger_radius, first_scan))
+    summary.update(metrics.safety_metrics(summary["min_clearance_m"], steps, n, dt, scenario))
+    summary["spl"] = metrics.spl(reached, summary["path_length_m"], scenario.start, scenario.goal)
+    # the path cannot depend on the drawn world when the planner saw no measurement and drew
+    # no random number: every replicate then drives it, and its prior risk is the cell's rate
+    fixed = sensor is None and planner_rng.bit_generator.state == planner_state
+    summary["deterministic_path"] = bool(fixed)
+    summary.update(metrics.prior_path_risk(steps, scenario) if fixed else metrics.NO_PRIOR_RISK)
     diagnostics = getattr(tracker, "diagnostics", None)
     summary.update(diagnostics() if diagnostics else {})
     return Episode(steps, summary)

@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pandas as pd
+
+from pipeline.path_risk import path_probability
 
 
 def union_probability(p: np.ndarray) -> np.ndarray:
@@ -79,3 +83,45 @@ def episode_metrics(steps: pd.DataFrame, n: int, dt: float, danger_radius: float
     out["pos_rmse_m"] = float(np.sqrt(np.mean(np.sum(err[have] ** 2, axis=-1)))) if have.any() else float("nan")
     out["nees_mean"] = float(np.mean(values[have])) if have.any() else float("nan")
     return out
+
+
+def _clearances(steps: pd.DataFrame, n: int) -> np.ndarray:
+    """Per step, the distance from the vehicle to the nearest true obstacle."""
+    x, y = steps["x"].to_numpy(), steps["y"].to_numpy()
+    tx = steps[[f"truth_x_{i + 1}" for i in range(n)]].to_numpy(float)
+    ty = steps[[f"truth_y_{i + 1}" for i in range(n)]].to_numpy(float)
+    return np.hypot(tx - x[:, None], ty - y[:, None]).min(axis=1)
+
+
+def safety_metrics(min_clearance: float, steps: pd.DataFrame, n: int, dt: float, scenario) -> dict:
+    """Graded safety, not only the flag: how deep a true obstacle came inside R_s
+    (``violation_depth_m`` = max(0, R_s − minimum clearance)), for how long
+    (``time_in_danger_s``: sampling periods with a true obstacle within R_s), and the
+    clearance beyond the collision radius (``collision_clearance_m``, negative: a collision)."""
+    time_in_danger = float(np.count_nonzero(_clearances(steps, n) <= scenario.danger_radius) * dt) if n else 0.0
+    return {"violation_depth_m": float(max(0.0, scenario.danger_radius - min_clearance)),
+            "time_in_danger_s": time_in_danger,
+            "collision_clearance_m": float(min_clearance - scenario.collision_radius)}
+
+
+def spl(reached: bool, path_length: float, start, goal) -> float:
+    """Success weighted by path length (Anderson et al. 2018), one episode's term:
+    S ℓ / max(p, ℓ), with ℓ the straight start–goal distance and p the path length."""
+    straight = math.hypot(goal[0] - start[0], goal[1] - start[1])
+    if not reached:
+        return 0.0
+    return float(straight / max(path_length, straight)) if straight > 0 else 1.0
+
+
+NO_PRIOR_RISK = {"prior_danger_p": float("nan"), "prior_collision_p": float("nan")}
+
+
+def prior_path_risk(steps: pd.DataFrame, scenario) -> dict:
+    """The probability under the scenario's prior that a true obstacle comes within R_s
+    (``prior_danger_p``) and within the collision radius (``prior_collision_p``) of this
+    episode's path (:mod:`pipeline.path_risk`); NaN for moving obstacles."""
+    if any(o.moving for o in scenario.obstacles):
+        return dict(NO_PRIOR_RISK)
+    path = steps[["x", "y"]].to_numpy(float)
+    return {"prior_danger_p": path_probability(path, scenario.obstacles, scenario.danger_radius),
+            "prior_collision_p": path_probability(path, scenario.obstacles, scenario.collision_radius)}

@@ -89,6 +89,7 @@ class KalmanTracker:
 
     def __post_init__(self):
         self.follows_scenario = isinstance(self.model, str) and self.model == "auto"
+        self._model_label = self.model if isinstance(self.model, str) else getattr(self.model, "name", repr(self.model))
         if self.follows_scenario:
             self.model = StaticModel()  # until reset sees the scenario
         elif isinstance(self.model, str):  # by name, as a grid spec gives it
@@ -114,6 +115,13 @@ class KalmanTracker:
         self._tracks: list[_Track] = []
 
     needs_measurements = True
+
+    def params(self) -> dict:
+        """The constructor's arguments as given (the model by name: "auto" follows the
+        scenario, and the model a run used is its ``tracker_model``)."""
+        return {"filter": self.filter, "model": self._model_label, "associator": self.associator,
+                "start": self.start, "confirm": self.confirm, "delete_after": self.delete_after,
+                "nis_window": self.nis_window, "nis_reset_probability": self.nis_reset_probability}
 
     def reset(self, scenario, rng):
         if self.follows_scenario:
