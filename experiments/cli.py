@@ -147,41 +147,83 @@ def _grid_run(args) -> int:
     print(report.line())
     if not args.spec:  # the built-in grid is the main job: its summary, figures and the paper's
         _grid_summary(argparse.Namespace(dir=str(out), by=None, compare=("papf", "apf"), column="planner.name",
-                                         metric="max_p_any"))
+                                         metric="violation_depth_m", pool=False))
         _grid_plot(argparse.Namespace(dir=str(out), metric="max_p_any"))
         _paper(argparse.Namespace(out=str(out / "paper"), seeds=20))
     return 0
+
+
+# the columns ``papf grid summary`` prints (all of them go to summary.csv), each value
+# with its 95 % interval over worlds
+_SHOWN = ("reached_rate", "stuck_rate", "collided_rate", "danger_zone_rate", "violation_depth_m", "time_in_danger_s",
+          "peak_p", "spl", "path_length_m")
+
+
+def _with_interval(table: pd.DataFrame, name: str) -> pd.Series:
+    def cell(row):
+        value, lo, hi = row[name], row.get(f"{name}_lo"), row.get(f"{name}_hi")
+        if pd.isna(value):
+            return "-"
+        return f"{value:.2f}" if pd.isna(lo) else f"{value:.2f} ({lo:.2f}-{hi:.2f})"
+    return table.apply(cell, axis=1)
+
+
+def summary_view(table: pd.DataFrame, by) -> pd.DataFrame:
+    """The printed summary: groups, runs and worlds, the main rates and means with their
+    intervals, and the exact rates of deterministic cells where there are any."""
+    view = table[list(by) + ["runs", "worlds"]].copy()
+    for name in _SHOWN:
+        if name in table:
+            view[name.replace("_rate", "")] = _with_interval(table, name)
+    if "reached_runs" in table:
+        view["reached_runs"] = table["reached_runs"]
+    for name in ("danger_zone_rate_exact", "collided_rate_exact"):
+        if name in table and table[name].notna().any():
+            view[name.replace("_rate", "")] = table[name].map(lambda v: "-" if pd.isna(v) else f"{v:.3f}")
+    return view
 
 
 def _grid_summary(args) -> int:
     from experiments.analysis import DEFAULT_BY, paired_difference, summarize
     from experiments.runner import load_results
 
+    if getattr(args, "pool", False) and not args.compare:
+        raise CommandLineError("papf: --pool pools the cells of a paired comparison: it needs --compare A B")
     runs, _ = load_results(args.dir)
+    parameters = [c for c in runs.columns if "." in c or c == "scenario"]
     by = args.by.split(",") if args.by else list(DEFAULT_BY)
     unknown = [c for c in by if c not in runs.columns]
     if unknown:
-        raise CommandLineError(f"papf: unknown --by column(s) {', '.join(unknown)}; "
-                               f"parameters: {', '.join(c for c in runs.columns if '.' in c or c == 'scenario')}")
+        raise CommandLineError(f"papf: unknown --by column(s) {', '.join(unknown)}; parameters: {', '.join(parameters)}")
+    if args.compare:
+        if args.column not in runs.columns:
+            raise CommandLineError(f"papf: unknown --column {args.column!r}; parameters: {', '.join(parameters)}")
+        if args.metric not in runs.columns:
+            raise CommandLineError(f"papf: unknown --metric {args.metric!r}")
+        if pd.to_numeric(runs[args.metric], errors="coerce").notna().sum() == 0:
+            raise CommandLineError(f"papf: --metric {args.metric!r} is not numeric")
     table = summarize(runs, by)
     out = Path(args.dir)
     write_parquet(table, out / "summary.parquet")
     table.to_csv(out / "summary.csv", index=False)
-    with pd.option_context("display.width", 200, "display.max_columns", 40):
-        print(table.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
+    with pd.option_context("display.width", 250, "display.max_columns", 40, "display.max_colwidth", 40):
+        print(summary_view(table, by).to_string(index=False))
+    print(f"(values and 95 % intervals from a bootstrap over worlds; {runs['world_id'].nunique() if 'world_id' in runs else len(runs)} "
+          f"worlds in {len(runs)} runs; every column in {out / 'summary.csv'})")
     if args.compare:
         column = args.column
-        if column not in runs.columns:
-            raise CommandLineError(f"papf: unknown --column {column!r}; "
-                                   f"parameters: {', '.join(c for c in runs.columns if '.' in c)}")
         a, b = args.compare
         if runs[column].dtype.kind in "fi":  # a numeric parameter: compare its values as numbers
             try:
                 a, b = float(a), float(b)
             except ValueError:
                 raise CommandLineError(f"papf: --compare values for {column} must be numbers, got {a!r} {b!r}") from None
-        diff = paired_difference(runs, a, b, metric=args.metric, column=column)
-        print(diff.to_string(index=False, float_format=lambda v: f"{v:.4f}"))
+        pool = getattr(args, "pool", False)
+        diff = paired_difference(runs, a, b, metric=args.metric, column=column, pool=pool)
+        with pd.option_context("display.width", 250, "display.max_columns", 40):
+            print(diff.to_string(index=False, float_format=lambda v: f"{v:.4f}"))
+        if pool:
+            print(f"(pooled: {int(diff['cells'].sum())} cells in {len(diff)} scenario(s); pairs resampled by world)")
     print(f"wrote {out / 'summary.csv'} and {out / 'summary.parquet'}")
     return 0
 
@@ -231,6 +273,8 @@ def build_parser() -> argparse.ArgumentParser:
     summary.add_argument("--column", default="planner.name",
                          help="the parameter whose values --compare pairs (default planner.name)")
     summary.add_argument("--metric", default="max_p_any", help="metric of the paired comparison")
+    summary.add_argument("--pool", action="store_true",
+                         help="pool the paired comparison's cells of each scenario (default: one row per cell)")
     summary.set_defaults(run=_grid_summary)
     plot = grid_sub.add_parser("plot", help="standard figures of a grid")
     plot.add_argument("dir")

@@ -25,6 +25,12 @@ def _axis_panels(runs):
             yield (tracker, axis, [c for c in varying if c != axis]), part
 
 
+def _world_mean(runs, metric):
+    """(mean, lo, hi) of a metric over runs, the interval from a bootstrap over worlds."""
+    worlds = runs["world_id"].to_numpy() if "world_id" in runs else None
+    return mean_interval(runs[metric].to_numpy(float), worlds)
+
+
 def reliability_diagram(steps, runs, out: Path, danger_radius=5.0) -> list[Path]:
     """Predicted probability of collision against the observed frequency, per tracker."""
     from experiments.analysis import calibration_table
@@ -47,7 +53,7 @@ def reliability_diagram(steps, runs, out: Path, danger_radius=5.0) -> list[Path]
 
 def grid_figures(runs, out: Path, *, metric="max_p_any", steps=None) -> list[Path]:
     """Per scenario: one PNG per tracker and numeric parameter that varies (the metric
-    against it, one line per planner, 95 % intervals), and a bar chart of the metric by
+    against it, one line per planner, 95 % intervals over worlds), and a bar chart of the metric by
     planner and tracker; returns the paths."""
     if metric not in runs.columns:
         raise ValueError(f"unknown metric {metric!r}; numeric columns: "
@@ -59,11 +65,11 @@ def grid_figures(runs, out: Path, *, metric="max_p_any", steps=None) -> list[Pat
     for scenario, sub in ok.groupby("scenario", sort=False):
         for (tracker, axis, others), part in _axis_panels(sub):
             fig, ax = plt.subplots(figsize=(6, 4))
-            for key, group in part.groupby(["planner.name", *others], sort=False):
+            for key, group in part.groupby(["planner.name", *others], sort=False, dropna=False):
                 key = key if isinstance(key, tuple) else (key,)
                 planner = ", ".join([str(key[0])] + [f"{o}={v:g}" for o, v in zip(others, key[1:])])
                 xs = sorted(group[axis].unique())
-                stats = [mean_interval(group.loc[group[axis] == x, metric].to_numpy(float)) for x in xs]
+                stats = [_world_mean(group[group[axis] == x], metric) for x in xs]
                 mean = np.array([s[0] for s in stats])
                 lo = np.array([s[1] for s in stats])
                 hi = np.array([s[2] for s in stats])
@@ -76,7 +82,7 @@ def grid_figures(runs, out: Path, *, metric="max_p_any", steps=None) -> list[Pat
         fig, ax = plt.subplots(figsize=(7, 4))
         labels, means, errors = [], [], []
         for key, group in sub.groupby(["planner.name", "tracker.name"], sort=False):
-            m, lo, hi = mean_interval(group[metric].to_numpy(float))
+            m, lo, hi = _world_mean(group, metric)
             labels.append(" / ".join(key))
             means.append(m)
             errors.append([m - lo if np.isfinite(lo) else 0.0, hi - m if np.isfinite(hi) else 0.0])

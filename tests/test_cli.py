@@ -77,7 +77,7 @@ def test_grid_run_progress_summary_and_plot(tmp_path):
     quiet = run_cli("grid", "run", str(spec), "--out", str(out), "--quiet")
     assert quiet.returncode == 0 and quiet.stderr == "" and "0 done, 0 failed, 4 skipped" in quiet.stdout
     summary = run_cli("grid", "summary", str(out), "--by", "planner.name", "--compare", "papf", "apf")
-    assert summary.returncode == 0 and "success_rate" in summary.stdout and "mean_difference" in summary.stdout
+    assert summary.returncode == 0 and "reached" in summary.stdout and "mean_difference" in summary.stdout
     assert (out / "summary.csv").exists()
     plot = run_cli("grid", "plot", str(out))
     assert plot.returncode == 0 and list((out / "figures").glob("*.png"))
@@ -86,7 +86,13 @@ def test_grid_run_progress_summary_and_plot(tmp_path):
     flag = run_cli("grid", "summary", str(out), "--compare", "papf", "apf", "--metric", "entered_danger_zone")
     assert flag.returncode == 0 and "entered_danger_zone" in flag.stdout  # a boolean metric pairs as 0/1
     text = run_cli("grid", "summary", str(out), "--compare", "papf", "apf", "--metric", "outcome")
-    assert text.returncode == 2 and text.stderr.strip() == "papf: error: metric 'outcome' is not numeric"
+    assert text.returncode == 2 and text.stderr.strip() == "papf: --metric 'outcome' is not numeric"
+    missing = run_cli("grid", "summary", str(out), "--compare", "papf", "apf", "--metric", "colour")
+    assert missing.returncode == 2 and missing.stderr.strip() == "papf: unknown --metric 'colour'"
+    pool = run_cli("grid", "summary", str(out), "--pool")
+    assert pool.returncode == 2 and pool.stderr.strip().startswith("papf: --pool pools the cells") and not pool.stdout
+    pooled = run_cli("grid", "summary", str(out), "--compare", "papf", "apf", "--pool")
+    assert pooled.returncode == 0 and "(pooled: 1 cells in 1 scenario(s)" in pooled.stdout
 
 
 def test_summary_compares_two_values_of_any_parameter(tmp_path):

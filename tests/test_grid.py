@@ -38,7 +38,8 @@ sensor = { sigma_range = 0.5 }
 
 SMALL = {"replicates": 3, "seed": 5, "steps": True,
          "base": {"scenario": "paper-case1", "run": {"max_steps": 120}},
-         "axes": {"planner.name": ["papf", "apf"], "planner.eta_p": [10.0, 20.0]}}
+         "subgrid": [{"axes": {"planner.name": ["papf"], "planner.eta_p": [10.0, 20.0]}},
+                     {"axes": {"planner.name": ["apf"], "planner.eta": [300.0, 600.0]}}]}
 
 
 def table(path):
@@ -55,13 +56,24 @@ def write_spec(tmp_path, text, name="spec.toml"):
 # --- spec -------------------------------------------------------------------------------
 
 def test_the_issue_example_expands_in_order(tmp_path):
-    spec = load_spec(write_spec(tmp_path, ISSUE_EXAMPLE))
-    assert len(spec.cells) == 2 * 3 * 3 * 3 and spec.replicates == 20 and spec.seed == 2026
+    # as first written, its oracle cells differ only in a sensor noise the oracle never
+    # uses: they would be one configuration counted three times, so it is refused ...
+    with pytest.raises(SpecError, match=re.escape("tracker.name = 'oracle' and sensor.sigma_range = 0.25 / 0.5 "
+                                                  "run the same configuration: no stage of theirs takes")):
+        load_spec(write_spec(tmp_path, ISSUE_EXAMPLE))
+    # ... and with the oracle at one noise level it expands in order (subgrids after the
+    # first leave out the cells an earlier one has)
+    text = ISSUE_EXAMPLE.replace('"tracker.name" = ["oracle", "ekf", "ukf"]\n', '"tracker.name" = ["ekf", "ukf"]\n')
+    spec = load_spec(write_spec(tmp_path, text + '[[subgrid]]\n[[subgrid]]\naxes = { "tracker.name" = ["oracle"], '
+                                "\"sensor.sigma_range\" = [0.25] }\n", "ok.toml"))
+    assert len(spec.cells) == 2 * 3 * 2 * 3 + 2 * 3
+    spec = load_spec(write_spec(tmp_path, text, "plain.toml"))
+    assert len(spec.cells) == 2 * 3 * 2 * 3 and spec.replicates == 20 and spec.seed == 2026
     first, second, last = spec.cells[0], spec.cells[1], spec.cells[-1]
     assert first.get("scenario") == "paper-case1" and first.get("sensor.sigma_range") == 0.25
     assert second.get("sensor.sigma_range") == 0.5  # the last axis varies fastest
     assert last.get("scenario") == "paper-case2" and last.get("tracker.name") == "ukf"
-    assert load_spec(write_spec(tmp_path, ISSUE_EXAMPLE, "again.toml")).cells == spec.cells
+    assert load_spec(write_spec(tmp_path, text, "again.toml")).cells == spec.cells
 
 
 def test_subgrids_leave_out_combinations():
@@ -189,13 +201,19 @@ def test_paired_runs_share_their_world(tmp_path):
     runs, steps = load_results(tmp_path)
     truth = steps.groupby("run_id")["truth_x_1"].first()
     papf = runs[(runs["planner.name"] == "papf") & (runs["planner.eta_p"] == 10.0)]
-    apf = runs[(runs["planner.name"] == "apf") & (runs["planner.eta_p"] == 10.0)]
+    apf = runs[(runs["planner.name"] == "apf") & (runs["planner.eta"] == 600.0)]
     for r in range(3):
         a = papf.loc[papf["replicate"] == r, "run_id"].item()
         b = apf.loc[apf["replicate"] == r, "run_id"].item()
         assert truth[a] == truth[b]
+        assert papf.loc[papf["replicate"] == r, "world_id"].item() == apf.loc[apf["replicate"] == r, "world_id"].item()
+    # one row per cell of the comparison: each (eta_p, eta) pair, 3 worlds each
     diff = paired_difference(runs, "papf", "apf")
-    assert diff["pairs"].item() == 6 and diff["mean_difference"].item() < 0
+    assert len(diff) == 4 and (diff["pairs"] == 3).all() and (diff["worlds"] == 3).all() and (diff["cells"] == 1).all()
+    assert {"planner.eta_p (a)", "planner.eta (b)"} <= set(diff.columns)
+    assert (diff["mean_difference"] < 0).all()
+    pooled = paired_difference(runs, "papf", "apf", pool=True)
+    assert pooled[["cells", "pairs", "worlds"]].values.tolist() == [[4, 12, 3]]
 
 
 def test_rerun_skips_and_a_changed_spec_is_refused(tmp_path):
@@ -311,8 +329,8 @@ def test_intervals():
 def test_summary_groups_and_counts(tmp_path):
     run_grid(parse_spec(SMALL | {"steps": False}), tmp_path, progress=False)
     runs, _ = load_results(tmp_path)
-    summary = summarize(runs, ["planner.name", "planner.eta_p"])
-    assert len(summary) == 4 and (summary["runs"] == 3).all()
+    summary = summarize(runs, ["planner.name", "planner.eta_p", "planner.eta"])
+    assert len(summary) == 4 and (summary["runs"] == 3).all() and (summary["worlds"] == 3).all()
     assert {"success_rate", "success_rate_lo", "danger_zone_rate", "peak_p", "peak_p_lo", "peak_p_hi",
             "clearance_m", "path_length_m", "time_to_goal_s"} <= set(summary.columns)
     assert (summary["peak_p_lo"] <= summary["peak_p"]).all() and (summary["peak_p"] <= summary["peak_p_hi"]).all()
@@ -340,9 +358,10 @@ def test_an_existing_dask_cluster_by_address(tmp_path):
         [base]
         scenario = "paper-case1"
         run = { max_steps = 120 }
-        [axes]
-        "planner.name" = ["papf", "apf"]
-        "planner.eta_p" = [10.0, 20.0]
+        [[subgrid]]
+        axes = { "planner.name" = ["papf"], "planner.eta_p" = [10.0, 20.0] }
+        [[subgrid]]
+        axes = { "planner.name" = ["apf"], "planner.eta" = [300.0, 600.0] }
     """))
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         done = subprocess.run([sys.executable, "-m", "experiments.cli", "grid", "run", str(spec_file), "--out",

@@ -1,6 +1,10 @@
 """The claims the README makes from the shipped grids, checked on small cuts of them:
 ``moving.toml`` (the velocity-aware PAPF against the paper's on moving obstacles) and
-``turning_limits.toml`` (the paper's remark on speed and reacting earlier)."""
+``turning_limits.toml`` (the paper's remark on speed and reacting earlier).
+
+Each cut runs on a root seed other than the one that produced the README's figures
+(``HELD_OUT``), so a claim that holds for one draw of worlds only fails here; intervals
+are over worlds (a bootstrap that resamples worlds, pairs formed within one world)."""
 
 from __future__ import annotations
 
@@ -14,12 +18,14 @@ from experiments.runner import load_results, run_grid
 from experiments.spec import DEFAULT_GRID, parse_spec
 
 MOVING = DEFAULT_GRID.with_name("moving.toml")
+HELD_OUT = 1000  # added to the shipped spec's seed
 
 
 @pytest.mark.statistical
 def test_velocity_aware_planner_enters_the_danger_zone_less_often(tmp_path):
     raw = tomllib.loads(MOVING.read_text())
     raw["replicates"] = 15
+    raw["seed"] += HELD_OUT
     raw["axes"]["tracker.name"] = ["ekf"]
     raw["axes"]["planner.name"] = ["papf", "papf-velocity"]
     spec = parse_spec(raw)
@@ -30,12 +36,12 @@ def test_velocity_aware_planner_enters_the_danger_zone_less_often(tmp_path):
     assert (runs["status"] == "ok").all()
     table = summarize(runs, by=["planner.name"]).set_index("planner.name")
     static, moving = table.loc["papf"], table.loc["papf-velocity"]
-    assert static["runs"] == moving["runs"] == 60
-    # the exact binomial 95 % intervals of the danger-zone rate do not overlap ...
+    assert static["runs"] == moving["runs"] == 60 and static["worlds"] == 60  # 4 scenarios x 15 worlds
+    # the 95 % intervals (over worlds) of the danger-zone rate do not overlap ...
     assert moving["danger_zone_rate_hi"] < static["danger_zone_rate_lo"], table.T
     # ... on every scenario the paired difference (same world, same noise) is below zero ...
     diff = paired_difference(runs, "papf-velocity", "papf", metric="entered_danger_zone")
-    assert len(diff) == 4 and (diff["mean_difference"] < 0).all(), diff
+    assert len(diff) == 4 and (diff["worlds"] == 15).all() and (diff["mean_difference"] < 0).all(), diff
     assert (diff["hi"] < 0).sum() >= 3, diff
     # ... at a comparable path length: within 5 % on average, and the intervals overlap
     assert abs(moving["path_length_m"] - static["path_length_m"]) <= 0.05 * static["path_length_m"]
@@ -48,6 +54,7 @@ def test_turning_limits_speed_gain_and_sensor_range(tmp_path):
     # a small cut of experiments/grids/turning_limits.toml (case 2, 0.3 rad/s)
     raw = tomllib.loads(DEFAULT_GRID.with_name("turning_limits.toml").read_text())
     raw["replicates"] = 20
+    raw["seed"] += HELD_OUT
     raw["axes"] = {"scenario": ["paper-case2"], "vehicle.speed": [1.0, 3.0]}
     raw["subgrid"] = [{"axes": {"planner.eta_p": [20.0, 80.0]}},
                       {"axes": {"tracker.name": ["ekf"], "tracker.start": ["measurement"],
@@ -60,10 +67,15 @@ def test_turning_limits_speed_gain_and_sensor_range(tmp_path):
     peak = oracle.groupby(["planner.eta_p", "vehicle.speed"])["max_p_any"].mean()
     assert peak[(20.0, 3.0)] > peak[(20.0, 1.0)]  # faster: closer to the obstacles
     assert peak[(80.0, 3.0)] < peak[(20.0, 3.0)]  # a larger gain reacts earlier
-    zone = oracle.groupby(["planner.eta_p", "vehicle.speed"])["entered_danger_zone"].mean()
+    # the oracle's cells drive one path each: their danger-zone rate is exact (the prior
+    # probability that an obstacle comes within R_s of the path), no sampling noise in it
+    exact = summarize(oracle, by=["planner.eta_p", "vehicle.speed"]).set_index(["planner.eta_p", "vehicle.speed"])
+    zone = exact["danger_zone_rate_exact"]
+    assert zone.notna().all(), exact
     assert zone[(20.0, 3.0)] > zone[(20.0, 1.0)] and zone[(80.0, 3.0)] < zone[(20.0, 3.0)]
     # with tracks started from detections, 10 m of range rather than 6 m keeps the vehicle
     # further from the true obstacles, on the same worlds (paired interval above zero)
     ekf = runs[runs["tracker.name"] == "ekf"]
-    diff = paired_difference(ekf, 10.0, 6.0, metric="min_clearance_m", column="sensor.max_range")
-    assert diff.loc[0, "pairs"] == 40 and diff.loc[0, "lo"] > 0, diff
+    diff = paired_difference(ekf, 10.0, 6.0, metric="min_clearance_m", column="sensor.max_range", pool=True)
+    assert diff.loc[0, "pairs"] == 40 and diff.loc[0, "worlds"] == 20 and diff.loc[0, "cells"] == 2, diff
+    assert diff.loc[0, "lo"] > 0, diff
