@@ -84,9 +84,13 @@ def world_bootstrap(sums: np.ndarray, counts: np.ndarray, *, rng: np.random.Gene
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     worlds = (counts > 0).sum(axis=0)
     lo[worlds < 2], hi[worlds < 2] = np.nan, np.nan
+    with np.errstate(invalid="ignore", divide="ignore"):
+        per_world = sums / counts
+    for m in range(sums.shape[1]):  # every world gives the same value: so does every resample
+        have = counts[:, m] > 0
+        if have.sum() >= 2 and np.ptp(per_world[have, m]) == 0:
+            lo[m] = hi[m] = estimate[m]
     if rates is not None:
-        with np.errstate(invalid="ignore", divide="ignore"):
-            per_world = sums / counts
         for m in np.flatnonzero(np.asarray(rates, bool)):
             have = counts[:, m] > 0
             if not have.any():
@@ -151,7 +155,7 @@ def _metric_frame(ok: pd.DataFrame) -> tuple[pd.DataFrame, list[str], list[bool]
     return pd.DataFrame(columns, index=ok.index), names, rates
 
 
-def _exact_rates(group: pd.DataFrame) -> dict:
+def exact_rates(group: pd.DataFrame) -> dict:
     """The population danger-zone and collision rates of a group whose every cell has a
     path that does not depend on the world (``deterministic_path``): per cell, the prior
     risk of the path its uncollided runs drove (a collided run's path is a prefix of it),
@@ -217,7 +221,7 @@ def summarize(runs: pd.DataFrame, by=DEFAULT_BY, *, seed: int = 0, resamples: in
                 clearance = clearance[np.isfinite(clearance)]
                 for q, name in QUANTILES:
                     row[name] = float(np.quantile(clearance, q)) if clearance.size else float("nan")
-            row.update(_exact_rates(group))
+            row.update(exact_rates(group))
         rows.append(row)
     return pd.DataFrame(rows)
 

@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from experiments.analysis import mean_interval  # noqa: E402
+from experiments.analysis import exact_rates, mean_interval  # noqa: E402
 from experiments.figures import save_figure  # noqa: E402
 
 
@@ -23,6 +23,10 @@ def _axis_panels(runs):
         varying = [c for c in part.columns if "." in c and part[c].dtype.kind in "fi" and part[c].nunique() > 1]
         for axis in varying:
             yield (tracker, axis, [c for c in varying if c != axis]), part
+
+
+# metrics whose population rate a deterministic cell has exactly (experiments.analysis)
+_EXACT = {"entered_danger_zone": "danger_zone_rate_exact", "collided": "collided_rate_exact"}
 
 
 def _world_mean(runs, metric):
@@ -73,11 +77,15 @@ def grid_figures(runs, out: Path, *, metric="max_p_any", steps=None) -> list[Pat
                 mean = np.array([s[0] for s in stats])
                 lo = np.array([s[1] for s in stats])
                 hi = np.array([s[2] for s in stats])
-                ax.plot(xs, mean, marker="o", label=planner)
+                line, = ax.plot(xs, mean, marker="o", label=planner)
                 ax.fill_between(xs, lo, hi, alpha=0.2)
+                if metric in _EXACT:  # a deterministic cell's rate is known: drawn dashed
+                    exact = [exact_rates(group[group[axis] == x])[_EXACT[metric]] for x in xs]
+                    if np.all(np.isfinite(exact)):
+                        ax.plot(xs, exact, ls="--", color=line.get_color(), label=f"{planner} (exact)")
             ax.set(xlabel=axis, ylabel=metric, title=f"{scenario}, tracker {tracker}: {metric} against {axis} (95 % CI)")
             ax.title.set_fontsize(9)
-            ax.legend(fontsize=8)
+            ax.legend(fontsize=7, framealpha=0.6)
             files.append(save_figure(fig, out / f"{scenario}_{tracker}_{metric}_vs_{axis}.png", dpi=110))
         fig, ax = plt.subplots(figsize=(7, 4))
         labels, means, errors = [], [], []
@@ -85,7 +93,7 @@ def grid_figures(runs, out: Path, *, metric="max_p_any", steps=None) -> list[Pat
             m, lo, hi = _world_mean(group, metric)
             labels.append(" / ".join(key))
             means.append(m)
-            errors.append([m - lo if np.isfinite(lo) else 0.0, hi - m if np.isfinite(hi) else 0.0])
+            errors.append([max(0.0, m - lo) if np.isfinite(lo) else 0.0, max(0.0, hi - m) if np.isfinite(hi) else 0.0])
         ax.bar(range(len(labels)), means, yerr=np.array(errors).T, capsize=3)
         ax.set_xticks(range(len(labels)), labels, rotation=45, ha="right", fontsize=8)
         ax.set(ylabel=metric, title=f"{scenario}: {metric} by planner / tracker (95 % CI)")
