@@ -265,7 +265,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--flush-every", type=float, default=5.0, metavar="SECONDS",
                      help="write finished runs at least this often (default 5 s; also every 500 runs)")
     run.set_defaults(run=_grid_run)
-    summary = grid_sub.add_parser("summary", help="grouped summary with 95 %% intervals")
+    summary = grid_sub.add_parser("summary", help="grouped summary with 95 %% intervals over worlds")
     summary.add_argument("dir")
     summary.add_argument("--by", help="comma-separated grouping columns (default scenario,planner.name,tracker.name)")
     summary.add_argument("--compare", nargs=2, metavar=("A", "B"),

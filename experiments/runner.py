@@ -268,7 +268,10 @@ class GridDirectory:
         frame = pd.DataFrame(rows)
         for name, kind in (parameters or {}).items():
             values = frame[name] if name in frame else pd.Series([None] * len(frame), index=frame.index, dtype=object)
-            frame[name] = pd.to_numeric(values) if kind == "number" else values.astype("str").where(values.notna())
+            # numbers as float64 in every shard (an integer column with a NaN in one shard only
+            # would be int64 there and float64 elsewhere, and the shards would not read as one)
+            frame[name] = pd.to_numeric(values).astype(float) if kind == "number" else \
+                values.astype("str").where(values.notna())
         _write_parquet(frame, self.runs / f"part-{sequence:06d}.parquet")
 
 

@@ -79,3 +79,32 @@ def test_turning_limits_speed_gain_and_sensor_range(tmp_path):
     diff = paired_difference(ekf, 10.0, 6.0, metric="min_clearance_m", column="sensor.max_range", pool=True)
     assert diff.loc[0, "pairs"] == 40 and diff.loc[0, "worlds"] == 20 and diff.loc[0, "cells"] == 2, diff
     assert diff.loc[0, "lo"] > 0, diff
+
+
+@pytest.mark.statistical
+def test_builtin_grid_case2_with_the_ekf(tmp_path):
+    # a cut of experiments/grids/default.toml on another root seed: case 2 with the EKF at
+    # the lowest and highest sensor noise, the paper's PAPF and the classic APF
+    raw = tomllib.loads(DEFAULT_GRID.read_text())
+    raw["seed"] += HELD_OUT
+    raw["axes"] = {"scenario": ["paper-case2"], "planner.name": ["papf", "apf"]}
+    raw["subgrid"] = [{"axes": {"tracker.name": ["ekf"], "sensor.sigma_range": [0.25, 1.0]}}]
+    spec = parse_spec(raw)
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        run_grid(spec, tmp_path, executor=pool, progress=False)
+    runs, _ = load_results(tmp_path)
+    runs = runs.assign(stuck=(runs["outcome"] == "stuck").astype(float))
+    # the sharper the estimates, the more often the PAPF stops in front of the O1-O2 gap
+    # (paired within worlds: the same truth at both noise levels)
+    papf = runs[runs["planner.name"] == "papf"]
+    diff = paired_difference(papf, 0.25, 1.0, metric="stuck", column="sensor.sigma_range")
+    assert diff.loc[0, "worlds"] == 20 and diff.loc[0, "lo"] > 0, diff
+    # the classic APF goes deeper inside R_s than the PAPF: violation depth, paired within
+    # a world and noise level, pooled over both noise levels
+    depth = paired_difference(runs, "apf", "papf", metric="violation_depth_m", pool=True)
+    assert depth.loc[0, "lo"] > 0.2, depth
+    # the PAPF's typical run ends a few centimetres either side of R_s: its danger-zone
+    # flag is a knife-edge (on this seed one run of 40 went 1.2 m deep: a mean, not a bound)
+    summary = summarize(runs, by=["planner.name"]).set_index("planner.name")
+    assert abs(summary.loc["papf", "clearance_q50_m"] - 5.0) < 0.1, summary.T
+    assert summary.loc["papf", "worlds"] == 20 and summary.loc["papf", "runs"] == 40
