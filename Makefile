@@ -35,6 +35,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/tracker_steps.py
 	$(BIN)/python benchmarks/planner_steps.py
 	$(BIN)/python benchmarks/grid_throughput.py
+	$(BIN)/python benchmarks/summary_speed.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache

@@ -34,6 +34,7 @@ from experiments.spec import Cell, GridSpec, build_stages
 from pipeline.episode import run_episode
 
 IDENTITY = ("scenario", "planner", "tracker", "vehicle", "seed")  # already among the parameters
+ROW_HEAD = ("run_id", "cell_id", "cell_index", "replicate", "world_id", "spec_hash", "status", "error")
 # Rough seconds per step, by tracker, to size chunks to about a second of work.
 _STEP_COST = {"oracle": 4e-5, "ekf": 8e-4, "converted-kf": 8e-4, "ukf": 2e-3}
 _TYPICAL_STEPS = 800
@@ -272,6 +273,10 @@ class GridDirectory:
             # would be int64 there and float64 elsewhere, and the shards would not read as one)
             frame[name] = pd.to_numeric(values).astype(float) if kind == "number" else \
                 values.astype("str").where(values.notna())
+        # one column order in every shard, whichever stage's row came first
+        head = [c for c in ROW_HEAD if c in frame]
+        named = [c for c in (parameters or {}) if c in frame and c not in head]
+        frame = frame[head + named + [c for c in frame.columns if c not in head and c not in named]]
         _write_parquet(frame, self.runs / f"part-{sequence:06d}.parquet")
 
 

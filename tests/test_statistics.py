@@ -4,7 +4,6 @@ cells, graded safety metrics, path metrics over reached runs, and rows that reco
 from __future__ import annotations
 
 import math
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 import pandas as pd
@@ -142,25 +141,26 @@ def test_the_prior_risk_of_a_path_matches_monte_carlo():
             assert abs(exact - fine) < 1e-5  # the quadrature is far inside the 1e-3 asked
     union = path_probability(path, scenario.obstacles, 5.0)
     assert union == pytest.approx(episode.summary["prior_danger_p"])
+    assert union == pytest.approx(0.363, abs=0.001)  # case 2's PAPF path: the README's exact rate
     with pytest.raises(ValueError, match="static obstacles only"):
         path_probability(path, get_scenario("crossing").obstacles, 5.0)
 
 
 @pytest.mark.statistical
 def test_the_exact_rate_of_a_deterministic_cell_matches_2000_drawn_worlds(tmp_path):
-    spec = parse_spec({"replicates": 2000, "seed": 31, "base": {"scenario": "paper-case2", "tracker": {"name": "oracle"}},
+    # the first 40 m of case 2 at a sampling period of 0.5 s (80 steps), where the path
+    # passes O1 and O2: short episodes, exact rates still far from 0 and 1
+    spec = parse_spec({"replicates": 2000, "seed": 31, "base": {"scenario": "paper-case2", "tracker": {"name": "oracle"},
+                                                              "run": {"max_steps": 80, "dt": 0.5}},
                        "axes": {"planner.name": ["papf"]}})
-    with ProcessPoolExecutor(max_workers=2) as pool:
-        run_grid(spec, tmp_path, executor=pool, progress=False)
+    run_grid(spec, tmp_path, progress=False)  # in this process: the test runner spreads the tests
     runs, _ = load_results(tmp_path)
-    table = summarize(runs, by=["planner.name"]).set_index("planner.name")
-    papf = table.loc["papf"]
-    assert papf["worlds"] == 2000
+    papf = summarize(runs, by=["planner.name"]).set_index("planner.name").loc["papf"]
+    assert papf["worlds"] == 2000 and 0.1 < papf["danger_zone_rate_exact"] < 0.9
     for exact, sampled in (("danger_zone_rate_exact", "danger_zone_rate"), ("collided_rate_exact", "collided_rate")):
         p = papf[exact]
         se = math.sqrt(p * (1 - p) / 2000)
         assert abs(papf[sampled] - p) <= 3.5 * se + 1e-3, (exact, p, papf[sampled])
-    assert papf["danger_zone_rate_exact"] == pytest.approx(0.363, abs=0.005)  # the issue's "about 0.36"
 
 
 def test_rows_record_the_parameters_that_ran(tmp_path):
