@@ -24,7 +24,7 @@ from pipeline.outcomes import OUTCOMES
 
 CONFIDENCE = 0.95
 BOOTSTRAP_RESAMPLES = 2000
-# rates: (name in the summary, column, value that counts); ``outcome`` labels are added
+# rates: (name in the summary, 0/1 column of the runs table); the ``outcome`` labels are added
 RATES = (("danger_zone", "entered_danger_zone"),)
 # means over the runs that finished (status ok): (column in the runs table, name)
 MEANS = (("max_p_any", "peak_p"), ("mean_p_any", "mean_p"), ("min_clearance_m", "clearance_m"),
@@ -226,8 +226,9 @@ def summarize(runs: pd.DataFrame, by=DEFAULT_BY, *, seed: int = 0, resamples: in
     return pd.DataFrame(rows)
 
 
-def _parameter_columns(runs: pd.DataFrame) -> list[str]:
-    return [c for c in runs.columns if c == "scenario" or ("." in c and not c.endswith("__n"))]
+def parameter_columns(runs: pd.DataFrame) -> list[str]:
+    """The columns of a runs table that say what ran: ``scenario`` and the dotted ones."""
+    return [c for c in runs.columns if c == "scenario" or "." in c]
 
 
 def _key(frame: pd.DataFrame, columns: list[str]) -> pd.Series:
@@ -269,7 +270,7 @@ def paired_difference(runs: pd.DataFrame, a, b, metric: str = "max_p_any", colum
                                                        runs["replicate"].astype(str))
     ok = runs[runs["status"] == "ok"]
     values = _numeric(ok[metric])
-    params = _parameter_columns(ok)
+    params = parameter_columns(ok)
     if column.endswith(".name"):  # the stages' own parameters (a tracker's sensor is its own too)
         prefixes = (column[:-len("name")],) + (("sensor.",) if column == "tracker.name" else ())
         own = [c for c in params if c.startswith(prefixes)]

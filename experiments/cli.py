@@ -184,13 +184,13 @@ def summary_view(table: pd.DataFrame, by) -> pd.DataFrame:
 
 
 def _grid_summary(args) -> int:
-    from experiments.analysis import DEFAULT_BY, paired_difference, summarize
+    from experiments.analysis import DEFAULT_BY, paired_difference, parameter_columns, summarize
     from experiments.runner import load_results
 
     if getattr(args, "pool", False) and not args.compare:
         raise CommandLineError("papf: --pool pools the cells of a paired comparison: it needs --compare A B")
     runs, _ = load_results(args.dir)
-    parameters = [c for c in runs.columns if "." in c or c == "scenario"]
+    parameters = parameter_columns(runs)
     by = args.by.split(",") if args.by else list(DEFAULT_BY)
     unknown = [c for c in by if c not in runs.columns]
     if unknown:

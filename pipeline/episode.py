@@ -140,7 +140,7 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
         "final_distance_m": float(math.hypot(state.x - goal[0], state.y - goal[1])),
     }
     summary.update(metrics.episode_metrics(steps, n, dt, scenario.danger_radius, first_scan))
-    summary.update(metrics.safety_metrics(summary["min_clearance_m"], steps, n, dt, scenario))
+    summary.update(metrics.safety_metrics(summary["min_clearance_m"], scenario))
     summary["spl"] = metrics.spl(reached, summary["path_length_m"], scenario.start, scenario.goal)
     # the path cannot depend on the drawn world when the planner saw no measurement and drew
     # no random number: every replicate then drives it, and its prior risk is the cell's rate

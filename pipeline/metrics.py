@@ -72,8 +72,11 @@ def episode_metrics(steps: pd.DataFrame, n: int, dt: float, danger_radius: float
         ty = np.stack([steps[f"truth_y_{i + 1}"] for i in range(n)], axis=1)
         clearance = np.hypot(tx - x[:, None], ty - y[:, None]).min(axis=1)
         out["min_clearance_m"] = float(clearance.min())
+        # sampling periods with a true obstacle within R_s
+        out["time_in_danger_s"] = float(np.count_nonzero(clearance <= danger_radius) * dt)
     else:
         out["min_clearance_m"] = float("inf")
+        out["time_in_danger_s"] = 0.0
     out["entered_danger_zone"] = bool(out["min_clearance_m"] <= danger_radius)
     err, cov = position_errors(steps, n)
     start = 0 if first_scan is None else first_scan
@@ -85,22 +88,12 @@ def episode_metrics(steps: pd.DataFrame, n: int, dt: float, danger_radius: float
     return out
 
 
-def _clearances(steps: pd.DataFrame, n: int) -> np.ndarray:
-    """Per step, the distance from the vehicle to the nearest true obstacle."""
-    x, y = steps["x"].to_numpy(), steps["y"].to_numpy()
-    tx = steps[[f"truth_x_{i + 1}" for i in range(n)]].to_numpy(float)
-    ty = steps[[f"truth_y_{i + 1}" for i in range(n)]].to_numpy(float)
-    return np.hypot(tx - x[:, None], ty - y[:, None]).min(axis=1)
-
-
-def safety_metrics(min_clearance: float, steps: pd.DataFrame, n: int, dt: float, scenario) -> dict:
+def safety_metrics(min_clearance: float, scenario) -> dict:
     """Graded safety, not only the flag: how deep a true obstacle came inside R_s
-    (``violation_depth_m`` = max(0, R_s − minimum clearance)), for how long
-    (``time_in_danger_s``: sampling periods with a true obstacle within R_s), and the
-    clearance beyond the collision radius (``collision_clearance_m``, negative: a collision)."""
-    time_in_danger = float(np.count_nonzero(_clearances(steps, n) <= scenario.danger_radius) * dt) if n else 0.0
+    (``violation_depth_m`` = max(0, R_s − minimum clearance)) and the clearance beyond the
+    collision radius (``collision_clearance_m``, negative: a collision). How long it was
+    inside, ``time_in_danger_s``, is among :func:`episode_metrics`."""
     return {"violation_depth_m": float(max(0.0, scenario.danger_radius - min_clearance)),
-            "time_in_danger_s": time_in_danger,
             "collision_clearance_m": float(min_clearance - scenario.collision_radius)}
 
 
