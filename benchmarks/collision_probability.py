@@ -15,10 +15,10 @@ from scipy import integrate
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from pipeline import get_scenario, run_episode  # noqa: E402
-from planning import collision_probability  # noqa: E402
-from planning.general import probability_of_all  # noqa: E402
-from planning.planners import ProbabilisticAPF  # noqa: E402
+from papf.pipeline import get_scenario, run_episode  # noqa: E402
+from papf.planning import collision_probability  # noqa: E402
+from papf.planning.general import probability_of_all  # noqa: E402
+from papf.planning.planners import ProbabilisticAPF  # noqa: E402
 from references import random_cases, rotated_covariances  # noqa: E402
 
 N = 100_000

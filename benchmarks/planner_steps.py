@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from planning.registry import PLANNERS, make_planner
+from papf.planning.registry import PLANNERS, make_planner
 
 
 def step_time(name, n, calls=400):

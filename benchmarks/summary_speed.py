@@ -25,7 +25,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from scipy import stats  # noqa: E402
 
-from experiments.analysis import paired_difference, summarize  # noqa: E402
+from papf.experiments.analysis import paired_difference, summarize  # noqa: E402
 
 OUTCOMES = np.array(["reached", "collided", "stuck", "oscillating", "timeout"])
 

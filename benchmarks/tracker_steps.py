@@ -12,9 +12,9 @@ import time
 
 import numpy as np
 
-from pipeline import ObstaclePrior, Scenario, get_scenario, run_episode
-from planning.planners import ProbabilisticAPF
-from tracking import RangeBearingSensor, make_tracker
+from papf.pipeline import ObstaclePrior, Scenario, get_scenario, run_episode
+from papf.planning.planners import ProbabilisticAPF
+from papf.tracking import RangeBearingSensor, make_tracker
 
 
 def field(n, rng):

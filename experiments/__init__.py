@@ -6,7 +6,7 @@
 
 def load_results(path):
     """(runs, steps) of a grid output directory; see :func:`experiments.runner.load_results`."""
-    from experiments.runner import load_results as load
+    from papf.experiments.runner import load_results as load
 
     return load(path)
 

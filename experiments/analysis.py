@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from pipeline.outcomes import OUTCOMES
+from papf.pipeline.outcomes import OUTCOMES
 
 CONFIDENCE = 0.95
 BOOTSTRAP_RESAMPLES = 2000

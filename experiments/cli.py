@@ -40,8 +40,8 @@ def write_parquet(frame: pd.DataFrame, path: Path) -> None:
 
 
 def _paper(args) -> int:
-    from experiments.figures import paper_figures
-    from experiments.paper import compare, run_paper
+    from papf.experiments.figures import paper_figures
+    from papf.experiments.paper import compare, run_paper
 
     out = writable_directory(args.out)
     results = run_paper(apf_seeds=args.seeds)
@@ -56,9 +56,9 @@ def _paper(args) -> int:
 
 
 def _list(args) -> int:
-    from pipeline.scenarios import SCENARIOS
-    from planning.registry import PLANNERS
-    from tracking.registry import TRACKERS
+    from papf.pipeline.scenarios import SCENARIOS
+    from papf.planning.registry import PLANNERS
+    from papf.tracking.registry import TRACKERS
 
     print("scenarios: " + ", ".join(SCENARIOS))
     print("planners:  " + ", ".join(PLANNERS))
@@ -93,7 +93,7 @@ def _executor(args):
     if workers < 0:
         raise CommandLineError(f"papf: --workers must be >= 0, got {workers}")
     if workers == 0:
-        from experiments.runner import SerialExecutor
+        from papf.experiments.runner import SerialExecutor
 
         return SerialExecutor(), lambda: None
     from concurrent.futures import ProcessPoolExecutor
@@ -112,7 +112,7 @@ def _worker_signals():
 
 
 def _terminate(signum, frame):
-    from experiments.runner import GridInterrupted
+    from papf.experiments.runner import GridInterrupted
 
     raise GridInterrupted(f"stopped by signal {signum}")
 
@@ -120,8 +120,8 @@ def _terminate(signum, frame):
 def _grid_run(args) -> int:
     import signal
 
-    from experiments.runner import GridInterrupted, run_grid
-    from experiments.spec import DEFAULT_GRID, load_spec
+    from papf.experiments.runner import GridInterrupted, run_grid
+    from papf.experiments.spec import DEFAULT_GRID, load_spec
 
     if args.max_runs is not None and args.max_runs < 1:
         raise CommandLineError(f"papf: --max-runs must be >= 1, got {args.max_runs}")
@@ -184,8 +184,8 @@ def summary_view(table: pd.DataFrame, by) -> pd.DataFrame:
 
 
 def _grid_summary(args) -> int:
-    from experiments.analysis import DEFAULT_BY, paired_difference, parameter_columns, summarize
-    from experiments.runner import load_results
+    from papf.experiments.analysis import DEFAULT_BY, paired_difference, parameter_columns, summarize
+    from papf.experiments.runner import load_results
 
     if getattr(args, "pool", False) and not args.compare:
         raise CommandLineError("papf: --pool pools the cells of a paired comparison: it needs --compare A B")
@@ -229,8 +229,8 @@ def _grid_summary(args) -> int:
 
 
 def _grid_plot(args) -> int:
-    from experiments.grid_figures import grid_figures
-    from experiments.runner import load_results
+    from papf.experiments.grid_figures import grid_figures
+    from papf.experiments.runner import load_results
 
     runs, steps = load_results(args.dir)
     files = grid_figures(runs, Path(args.dir) / "figures", metric=args.metric, steps=steps)

@@ -13,6 +13,9 @@ import json
 import math
 from dataclasses import fields, is_dataclass
 
+from papf.core.contracts import stage_name
+from papf.core.tracker import traits as tracker_traits
+
 # The registry name goes in ``<section>.name``; the class's own ``name`` is not a parameter.
 _NOT_PARAMETERS = ("name",)
 
@@ -48,9 +51,9 @@ def run_columns(cell, scenario, planner, tracker, sensor, vehicle, dt, max_steps
     """The dotted parameter columns of one run of ``cell`` with the stages built for it."""
     columns = {"scenario": scenario.name}
     for section, stage in (("planner", planner), ("tracker", tracker), ("vehicle", vehicle)):
-        columns[f"{section}.name"] = cell.get(f"{section}.name", getattr(stage, "name", type(stage).__name__))
+        columns[f"{section}.name"] = cell.get(f"{section}.name", stage_name(stage))
         columns.update({f"{section}.{k}": v for k, v in stage_params(stage).items()})
-    if getattr(tracker, "needs_measurements", True):
+    if tracker_traits(tracker).needs_measurements:
         columns.update({f"sensor.{k}": v for k, v in stage_params(sensor).items()})
     columns["run.dt"] = float(dt)
     columns["run.max_steps"] = int(scenario.max_steps if max_steps is None else max_steps)

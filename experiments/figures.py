@@ -11,9 +11,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Ellipse  # noqa: E402
 
-from pipeline.scenarios import get_scenario  # noqa: E402
-from planning import collision_probability  # noqa: E402
-from planning.potentials import paper_repulsion, probability_potential  # noqa: E402
+from papf.pipeline.scenarios import get_scenario  # noqa: E402
+from papf.planning import collision_probability  # noqa: E402
+from papf.planning.potentials import paper_repulsion, probability_potential  # noqa: E402
 
 CONFIDENCE = (0.683, 0.95)  # the paper's α for the solid and dashed ellipses
 SNAPSHOTS_S = (12.0, 20.0)  # Fig. 4b/4c

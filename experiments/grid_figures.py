@@ -11,8 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from experiments.analysis import exact_rates, mean_interval  # noqa: E402
-from experiments.figures import save_figure  # noqa: E402
+from papf.experiments.analysis import exact_rates, mean_interval  # noqa: E402
+from papf.experiments.figures import save_figure  # noqa: E402
 
 
 def _axis_panels(runs):
@@ -37,7 +37,7 @@ def _world_mean(runs, metric):
 
 def reliability_diagram(steps, runs, out: Path, danger_radius=5.0) -> list[Path]:
     """Predicted probability of collision against the observed frequency, per tracker."""
-    from experiments.analysis import calibration_table
+    from papf.experiments.analysis import calibration_table
 
     files = []
     trackers = runs.set_index("run_id")["tracker.name"]

@@ -6,9 +6,9 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-from pipeline.episode import run_episode
-from pipeline.scenarios import get_scenario
-from planning.planners import ClassicAPF, ProbabilisticAPF
+from papf.pipeline.episode import run_episode
+from papf.pipeline.scenarios import get_scenario
+from papf.planning.planners import ClassicAPF, ProbabilisticAPF
 
 PAPER_CASES = ("paper-case1", "paper-case2")
 

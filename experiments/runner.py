@@ -29,9 +29,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from experiments.columns import run_columns
-from experiments.spec import Cell, GridSpec, build_stages
-from pipeline.episode import run_episode
+from papf.experiments.columns import run_columns
+from papf.experiments.spec import Cell, GridSpec, build_stages
+from papf.pipeline.episode import run_episode
 
 IDENTITY = ("scenario", "planner", "tracker", "vehicle", "seed")  # already among the parameters
 ROW_HEAD = ("run_id", "cell_id", "cell_index", "replicate", "world_id", "spec_hash", "status", "error")

@@ -11,7 +11,9 @@ stages are built once, before any run.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
+import inspect
 import itertools
 import json
 import math
@@ -20,19 +22,24 @@ import types
 import typing
 from dataclasses import MISSING, dataclass, fields
 from functools import lru_cache
+from importlib import resources
+from importlib.resources.abc import Traversable
 from pathlib import Path
 
-from experiments.columns import column_kinds, run_columns
-from pipeline.scenarios import get_scenario
-from pipeline.vehicles import HolonomicVehicle, UnicycleVehicle
-from planning.registry import PLANNERS, make_planner
-from tracking.registry import TRACKERS, make_tracker
-from tracking.sensors import RangeBearingSensor
+from papf.core.tracker import traits as tracker_traits
+from papf.experiments.columns import column_kinds, run_columns, stage_params
+from papf.pipeline.scenarios import get_scenario
+from papf.pipeline.vehicles import VEHICLES
+from papf.planning.registry import PLANNERS, make_planner
+from papf.tracking.registry import TRACKERS, make_tracker
+from papf.tracking.sensors import RangeBearingSensor
 
-DEFAULT_GRID = Path(__file__).with_name("grids") / "default.toml"
+# The shipped grid specs are package data: found through importlib.resources, so that an
+# installed wheel has them as an editable install does.
+GRIDS = resources.files("papf.experiments") / "grids"
+DEFAULT_GRID = GRIDS / "default.toml"
 TOP_LEVEL = ("replicates", "seed", "steps", "base", "axes", "subgrid")
 SECTIONS = ("scenario", "planner", "tracker", "sensor", "vehicle", "run")
-VEHICLES = {"holonomic": HolonomicVehicle, "unicycle": UnicycleVehicle}
 RUN_KEYS = ("dt", "max_steps")
 DEFAULTS = {"scenario": "paper-case2", "planner.name": "papf", "tracker.name": "oracle",
             "vehicle.name": "holonomic", "run.dt": 0.1}
@@ -202,15 +209,22 @@ def _flatten(base: dict) -> dict:
 
 
 def _valid_fields(factory) -> list[str]:
-    target = getattr(factory, "func", factory)
-    return [f.name for f in fields(target) if f.init]
+    """The keyword parameters of a stage factory (a class, partial or function), from its
+    signature: a stage need not be a dataclass."""
+    return [p.name for p in inspect.signature(factory).parameters.values()
+            if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
 
 
 @lru_cache(maxsize=None)
 def _field_types(factory) -> dict:
+    """Parameter → type hint (``object`` where there is none)."""
     target = getattr(factory, "func", factory)
-    hints = typing.get_type_hints(target)
-    return {f.name: hints.get(f.name, object) for f in fields(target) if f.init}
+    try:
+        hints = typing.get_type_hints(target if dataclasses.is_dataclass(target) else
+                                      getattr(target, "__init__", target))
+    except (NameError, TypeError):
+        hints = {}
+    return {name: hints.get(name, object) for name in _valid_fields(factory)}
 
 
 def _matches(value, hint) -> bool:
@@ -383,7 +397,7 @@ def _validate(base: dict, subgrids: tuple[Subgrid, ...]) -> list[str]:
             scenario, planner, tracker, sensor, vehicle, dt, max_steps = stages
             planner_fields = set(_valid_fields(PLANNERS[params["planner.name"]]))
             tracker_fields = set(_valid_fields(TRACKERS[params["tracker.name"]]))
-            measures = getattr(tracker, "needs_measurements", True)
+            measures = tracker_traits(tracker).needs_measurements
             for name in sub.names:
                 section, _, key = name.partition(".")
                 used = (section == "planner" and key in planner_fields | {"name"}
@@ -392,8 +406,7 @@ def _validate(base: dict, subgrids: tuple[Subgrid, ...]) -> list[str]:
                         or section in ("scenario", "vehicle", "run"))
                 takes[name] = takes.get(name, False) or used
             moving = any(o.moving for o in scenario.obstacles)
-            model = getattr(getattr(tracker, "model", None), "name", None)
-            if moving and model == "static" and not getattr(tracker, "follows_scenario", False):
+            if moving and stage_params(tracker).get("model") == "static":
                 warnings.append(f"tracker.model = 'static' on scenario {scenario.name!r}, whose obstacles "
                                 "move: the filter cannot follow them (model = 'constant-velocity', or leave "
                                 "it out to follow the scenario)")
@@ -409,6 +422,10 @@ def _factory_defaults(registry, name: str) -> tuple[tuple[str, object], ...]:
     (``papf-exact``'s ``exact = True``) applied."""
     factory = registry[name]
     target = getattr(factory, "func", factory)
+    if not dataclasses.is_dataclass(target):  # any callable: the defaults of its signature
+        return tuple(sorted((p.name, None if p.default is p.empty else p.default)
+                            for p in inspect.signature(factory).parameters.values()
+                            if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and p.name != "name"))
     defaults = {}
     for f in fields(target):
         if not f.init or f.name == "name":
@@ -433,7 +450,7 @@ def _template(scenario: str, planner: str, tracker: str, vehicle: str) -> tuple:
                                     ("vehicle", VEHICLES, vehicle)):
         keys += [(f"{section}.{k}", v) for k, v in _factory_defaults(registry, name)]
     target = getattr(TRACKERS[tracker], "func", TRACKERS[tracker])
-    if getattr(target, "needs_measurements", True):
+    if tracker_traits(target).needs_measurements:
         keys += [(f"sensor.{f.name}", f.default) for f in fields(RangeBearingSensor) if f.init]
     keys += [("run.dt", 0.1), ("run.max_steps", None)]
     return tuple(keys)
@@ -544,9 +561,17 @@ def parse_spec(raw: dict, *, max_runs: int = MAX_RUNS) -> GridSpec:
     return GridSpec(base, subgrids, replicates, seed, steps, raw, tuple(warnings), parameters)
 
 
+def builtin_grids() -> list[str]:
+    """The names of the shipped grid specs (``papf grid run NAME`` runs one)."""
+    return sorted(entry.name[:-5] for entry in GRIDS.iterdir() if entry.name.endswith(".toml"))
+
+
 def load_spec(path, *, max_runs: int = MAX_RUNS) -> GridSpec:
-    """Read and validate a TOML grid spec."""
-    path = Path(path)
+    """Read and validate a TOML grid spec: a file, or the name of a shipped one
+    (:func:`builtin_grids`) when no file of that name exists."""
+    if isinstance(path, str) and not Path(path).is_file() and path in builtin_grids():
+        path = GRIDS / f"{path}.toml"
+    path = path if isinstance(path, Traversable) else Path(path)
     try:
         text = path.read_text()
     except FileNotFoundError:

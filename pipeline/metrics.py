@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pandas as pd
 
-from pipeline.path_risk import path_probability
+from papf.core.angles import wrap_angle
+from papf.pipeline.path_risk import path_probability
 
 
 def union_probability(p: np.ndarray) -> np.ndarray:
@@ -17,11 +18,6 @@ def union_probability(p: np.ndarray) -> np.ndarray:
         return np.zeros(p.shape[:-1])
     with np.errstate(divide="ignore"):  # p = 1 exactly gives log(0) = −inf, and 1 as it should
         return -np.expm1(np.sum(np.log1p(-np.minimum(p, 1.0)), axis=-1))
-
-
-def wrap_angle(angle):
-    """Angles wrapped to (−π, π]."""
-    return np.pi - np.mod(np.pi - np.asarray(angle), 2 * np.pi)
 
 
 def path_length(x: np.ndarray, y: np.ndarray) -> float:

@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pipeline.metrics import wrap_angle
-from planning.validation import check_positive
+from papf.core.angles import wrap_angle
+from papf.core.validation import check_positive
 
 OUTCOMES = ("reached", "collided", "stuck", "oscillating", "timeout")
 

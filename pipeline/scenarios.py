@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from types import MappingProxyType
 
 import numpy as np
 
-from planning.validation import check_covariance, check_positive, check_semidefinite, check_vectors
+from papf.core.registry import Registry
+from papf.core.validation import check_positive
+from papf.planning.validation import check_covariance, check_semidefinite, check_vectors
 
 
 @dataclass(frozen=True)
@@ -129,7 +130,7 @@ O3 = ObstaclePrior((20.0, 28.0), ((3.6, -1.2), (-1.2, 2.4)))
 PAPER_START = (0.0, 0.0)
 PAPER_GOAL = (30.0, 30.0)
 
-SCENARIOS = MappingProxyType({
+SCENARIOS = Registry("scenario", sort_known=True, entries={
     "paper-case1": Scenario("paper-case1", PAPER_START, PAPER_GOAL, (O1,),
                             notes="case 1 of the paper: O1 alone"),
     "paper-case2": Scenario("paper-case2", PAPER_START, PAPER_GOAL, (O1, O2, O3),
@@ -154,7 +155,7 @@ def _moving(mean, velocity, cov=((0.5, 0.0), (0.0, 0.5)), velocity_cov=((0.02, 0
 # goes at 2 m/s, twice the vehicle's speed, and would meet it around t = 13–20 s if neither
 # gave way. A planner that sees only where an obstacle is now reacts late to one this fast.
 _EAST = dict(start=(0.0, 0.0), goal=(40.0, 0.0), max_steps=900)
-MOVING_SCENARIOS = {
+MOVING_SCENARIOS = Registry("scenario", sort_known=True, entries={
     "crossing": Scenario("crossing", obstacles=(_moving((20.0, -40.0), (0.0, 2.0)),), **_EAST,
                          notes="an obstacle crossing the path from the right at 2 m/s"),
     "head-on": Scenario("head-on", obstacles=(_moving((60.0, 0.5), (-2.0, 0.0)),), **_EAST,
@@ -164,13 +165,10 @@ MOVING_SCENARIOS = {
     "mixed": Scenario("mixed", obstacles=(ObstaclePrior((12.0, 3.0), ((2.0, 0.5), (0.5, 1.5))),
                                           _moving((26.0, 52.0), (0.0, -2.0))), **_EAST,
                       notes="a static obstacle, then one crossing from the left at 2 m/s"),
-}
-SCENARIOS = MappingProxyType(dict(SCENARIOS) | MOVING_SCENARIOS)
+})
+SCENARIOS = SCENARIOS | MOVING_SCENARIOS
 
 
 def get_scenario(name: str) -> Scenario:
     """The registered scenario of that name."""
-    try:
-        return SCENARIOS[name]
-    except KeyError:
-        raise ValueError(f"unknown scenario {name!r}; known: {', '.join(sorted(SCENARIOS))}") from None
+    return SCENARIOS.lookup(name)

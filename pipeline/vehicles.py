@@ -1,35 +1,19 @@
-"""Vehicle models: a state and a heading command in, the next state out."""
+"""Vehicle models: a state and a heading command in, the next state out
+(:class:`papf.core.vehicle.Vehicle`; ``VehicleState`` is importable from here too)."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
 
-from planning.validation import check_positive
-
-
-@dataclass(frozen=True)
-class VehicleState:
-    """Position [m], heading χ [rad] and speed [m/s]."""
-
-    x: float
-    y: float
-    heading: float
-    speed: float
-
-
-@runtime_checkable
-class Vehicle(Protocol):
-    """Advances the state by one sampling period under a heading command."""
-
-    name: str
-
-    def step(self, state: VehicleState, heading_command: float, dt: float) -> VehicleState: ...
+from papf.core.angles import wrap_scalar
+from papf.core.registry import Registry
+from papf.core.validation import check_positive
+from papf.core.vehicle import Vehicle, VehicleState
 
 
 @dataclass(frozen=True)
-class HolonomicVehicle:
+class HolonomicVehicle(Vehicle):
     """The paper's kinematic model, eq. (5): x += u cos χ T, y += u sin χ T, with the
     commanded heading taken at once and constant speed u."""
 
@@ -50,7 +34,7 @@ class HolonomicVehicle:
 
 
 @dataclass(frozen=True)
-class UnicycleVehicle:
+class UnicycleVehicle(Vehicle):
     """A unicycle that tracks the commanded heading within its limits.
 
     Each step the heading turns towards the command by at most ``max_turn_rate`` · T, and
@@ -77,7 +61,7 @@ class UnicycleVehicle:
             check_positive(self.max_acceleration, "max_acceleration")
 
     def step(self, state, heading_command, dt):
-        error = math.remainder(float(heading_command) - state.heading, 2 * math.pi)
+        error = wrap_scalar(float(heading_command) - state.heading)
         limit = self.max_turn_rate * dt
         chi = state.heading + max(-limit, min(limit, error))
         v = self.speed
@@ -85,4 +69,7 @@ class UnicycleVehicle:
             dv = self.max_acceleration * dt
             v = state.speed + max(-dv, min(dv, self.speed - state.speed))
         return VehicleState(state.x + v * math.cos(chi) * dt, state.y + v * math.sin(chi) * dt,
-                            math.remainder(chi, 2 * math.pi), v)
+                            wrap_scalar(chi), v)
+
+
+VEHICLES = Registry("vehicle", {"holonomic": HolonomicVehicle, "unicycle": UnicycleVehicle})

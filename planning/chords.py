@@ -26,10 +26,10 @@ import math
 import numba
 import numpy as np
 
-from planning.integrands import CHORD, log_chord_integrand
-from planning.quadrature import HERMITE_W as _GH_W
-from planning.quadrature import HERMITE_X as _GH_X
-from planning.quadrature import adaptive
+from papf.planning.integrands import CHORD, log_chord_integrand
+from papf.planning.quadrature import HERMITE_W as _GH_W
+from papf.planning.quadrature import HERMITE_X as _GH_X
+from papf.planning.quadrature import adaptive
 
 DROP = 70.0
 # Two Gauss–Hermite rules (20 and 32 nodes) for a window that is a Gaussian bump: when

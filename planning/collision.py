@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from planning import general, rays
-from planning.validation import check_batch, check_covariance, check_radius, check_vectors
+from papf.planning import general, rays
+from papf.planning.validation import check_batch, check_covariance, check_radius, check_vectors
 
 
 def _prepare(mu_rel, cov, radius):

@@ -30,10 +30,10 @@ import math
 import numba
 import numpy as np
 
-from planning.integrands import COMPLEMENT, GRADIENT, integrand
-from planning.quadrature import HERMITE_W as _GH_W
-from planning.quadrature import HERMITE_X as _GH_X
-from planning.quadrature import adaptive
+from papf.planning.integrands import COMPLEMENT, GRADIENT, integrand
+from papf.planning.quadrature import HERMITE_W as _GH_W
+from papf.planning.quadrature import HERMITE_X as _GH_X
+from papf.planning.quadrature import adaptive
 
 DROP = 70.0
 RTOL = 1e-11

@@ -28,8 +28,8 @@ import math
 import numba
 import numpy as np
 
-from planning import chords, contour
-from planning.eigenframe import frame, power_of_two_scale
+from papf.planning import chords, contour
+from papf.planning.eigenframe import frame, power_of_two_scale
 
 # (|μ| + R)/σ_minor beyond which accuracy is not certified (see the module docstring).
 MAX_SPAN = 1e5

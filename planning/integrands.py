@@ -12,7 +12,7 @@ import math
 
 import numba
 
-from planning.normal import LOG_SQRT_2PI, log_chord
+from papf.planning.normal import LOG_SQRT_2PI, log_chord
 
 CHORD, COMPLEMENT, GRADIENT = 0, 1, 2
 

@@ -1,48 +1,21 @@
 """Planners: obstacle estimates (μ, Σ) and the goal in, a heading command out.
 
-Every planner meets the :class:`Planner` protocol; the step is vectorised over obstacles.
+Every planner implements the :class:`papf.core.planner.Planner` protocol (``Command`` and
+``Planner`` are importable from here too); the step is vectorised over obstacles.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from planning import potentials
-from planning.collision import collision_probability, collision_probability_gradient
-from planning.prediction import predict_beliefs, velocity_arrays
-from planning.validation import check_estimates, check_positive
-
-
-@dataclass(frozen=True)
-class Command:
-    """A planner's output for one step.
-
-    heading : commanded course χ [rad], eq. (19)
-    force : (2,) total force F_total, eq. (18)
-    probabilities : (n,) p_i the planner computed, or None if it computed none
-    """
-
-    heading: float
-    force: np.ndarray
-    probabilities: np.ndarray | None = None
-
-
-@runtime_checkable
-class Planner(Protocol):
-    """Turns the vehicle's position and heading, the goal and the obstacle estimates into a
-    heading command. ``means`` (n, 2) [m], ``covs`` (n, 2, 2) [m²]; n may be 0.
-
-    A planner whose class sets ``uses_velocity = True`` is also given, as keywords, the
-    estimates' ``velocities`` (n, 2), ``velocity_covs`` (n, 2, 2), position–velocity
-    ``cross_covs`` (n, 2, 2) and the vehicle's current speed ``own_speed``."""
-
-    name: str
-
-    def command(self, position: np.ndarray, heading: float, goal: np.ndarray,
-                means: np.ndarray, covs: np.ndarray, rng: np.random.Generator) -> Command: ...
+from papf.planning import potentials
+from papf.planning.collision import collision_probability, collision_probability_gradient
+from papf.planning.prediction import predict_beliefs, velocity_arrays
+from papf.core.planner import Command, Planner
+from papf.core.validation import check_positive
+from papf.planning.validation import check_estimates
 
 
 _NO_OBSTACLES = np.zeros(0)
@@ -67,7 +40,7 @@ def _own_speed(configured, reported) -> float:
 
 
 @dataclass(frozen=True)
-class ProbabilisticAPF:
+class ProbabilisticAPF(Planner):
     """The paper's probability-based APF: eq. (13), (16) read at δ = 0, (17)–(19).
 
     With ``exact=True`` the repulsion is the exact negative gradient of eq. (13),
@@ -110,7 +83,7 @@ class ProbabilisticAPF:
 
 
 @dataclass(frozen=True)
-class ClassicAPF:
+class ClassicAPF(Planner):
     """The paper's baseline: Khatib repulsion, eq. (3), and the attraction of eq. (17).
 
     It needs a point position per obstacle: each step it draws one fresh sample of each
@@ -149,7 +122,7 @@ class ClassicAPF:
 
 
 @dataclass(frozen=True)
-class RiskSampling:
+class RiskSampling(Planner):
     """A risk-bounded sampling baseline (the "discretised commands" family of the paper's
     introduction).
 
@@ -224,7 +197,7 @@ class RiskSampling:
 
 
 @dataclass(frozen=True)
-class VelocityAwarePAPF:
+class VelocityAwarePAPF(Planner):
     """The PAPF with velocity in the probability model (the paper's proposed next step).
 
     Each obstacle's position relative to the vehicle is predicted over the next ``horizon``

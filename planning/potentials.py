@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from planning.collision import collision_probability, collision_probability_gradient
+from papf.planning.collision import collision_probability, collision_probability_gradient
 
 # The repulsion of eq. (14)–(16) carries 1/(1 − p). Where the danger zone almost surely
 # holds the obstacle, q = 1 − p is floored here: the force then stops growing (it is

@@ -15,7 +15,7 @@ import numba
 import numpy as np
 from numpy.polynomial import legendre
 
-from planning.integrands import integrand
+from papf.planning.integrands import integrand
 
 
 @lru_cache(maxsize=None)

@@ -7,7 +7,7 @@ import math
 import numba
 import numpy as np
 
-from planning.eigenframe import determinant, power_of_two_scale
+from papf.planning.eigenframe import determinant, power_of_two_scale
 
 # Relative asymmetry tolerated in a covariance (round-off from a filter update).
 SYMMETRY_RTOL = 1e-9
@@ -149,17 +149,6 @@ def check_radius(value, name: str) -> np.ndarray:
     if bad.any():
         raise ValueError(f"{name} must be positive, got {array[bad].flat[0]:g}")
     return array
-
-
-def check_positive(value, name: str) -> float:
-    """A finite positive scalar parameter."""
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a positive number, got {value!r}") from None
-    if not math.isfinite(number) or number <= 0:
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-    return number
 
 
 def check_estimates(position, goal, means, covs) -> None:

@@ -8,11 +8,11 @@ import sys
 import pandas as pd
 import pytest
 
-from experiments.cli import main
+from papf.experiments.cli import main
 
 
 def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "experiments.cli", *args], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "papf.experiments.cli", *args], capture_output=True, text=True)
 
 
 def test_paper_writes_figures_and_tables(tmp_path, capsys):

@@ -7,9 +7,9 @@ import mpmath
 import numpy as np
 import pytest
 
-from planning import collision_probability
-from planning.general import probability_of_all
-from planning.collision import _prepare
+from papf.planning import collision_probability
+from papf.planning.general import probability_of_all
+from papf.planning.collision import _prepare
 from references import (
     isotropic_probability,
     major_axis_probability,

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from scipy.special import ndtr
 
-from planning import collision_probability, collision_probability_gradient
-from planning.general import MAX_SPAN
+from papf.planning import collision_probability, collision_probability_gradient
+from papf.planning.general import MAX_SPAN
 from references import mp_isotropic_probability, mp_major_axis_probability, rotated_covariances
 
 RTOL = 1e-9
@@ -61,7 +61,7 @@ def test_needle_thin_beliefs_inside_the_circle(mu, sa, sb):
 
 def test_a_planner_sees_a_sharp_elongated_obstacle_ahead():
     # the PAPF facing such an obstacle 4 m ahead saw p = 0 and drove on
-    from planning.planners import ProbabilisticAPF
+    from papf.planning.planners import ProbabilisticAPF
 
     cov = needle(1e-4, 0.5, angle=0.0)
     p = collision_probability(np.array([[4.0, 0.0]]), cov[None], 5.0)

@@ -7,9 +7,9 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from planning import collision_probability, collision_probability_gradient
-from planning.general import gradient_of_all
-from planning.collision import _prepare
+from papf.planning import collision_probability, collision_probability_gradient
+from papf.planning.general import gradient_of_all
+from papf.planning.collision import _prepare
 from references import random_cases
 
 

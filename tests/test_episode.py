@@ -6,10 +6,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from experiments.paper import compare, run_paper
-from pipeline import ObstaclePrior, Scenario, get_scenario, run_episode
-from pipeline.scenarios import PAPER_GOAL, PAPER_START, PRINTED_O3_COVARIANCE
-from planning.planners import ClassicAPF, ProbabilisticAPF
+from papf.experiments.paper import compare, run_paper
+from papf.pipeline import ObstaclePrior, Scenario, get_scenario, run_episode
+from papf.pipeline.scenarios import PAPER_GOAL, PAPER_START, PRINTED_O3_COVARIANCE
+from papf.planning.planners import ClassicAPF, ProbabilisticAPF
 
 SUMMARY_COLUMNS = {"scenario", "planner", "seed", "outcome", "time_to_goal_s", "path_length_m", "max_p_any",
                    "mean_p_any", "integrated_risk_s", "heading_variation_rad"}
@@ -89,8 +89,8 @@ def test_paper_claims_reproduced():
 
 
 def test_outcome_labels():
-    from pipeline.outcomes import OutcomeRules
-    from planning.planners import ClassicAPF
+    from papf.pipeline.outcomes import OutcomeRules
+    from papf.planning.planners import ClassicAPF
 
     trap = get_scenario("apf-trap")
     # the classic APF's local minimum holds it although it samples the obstacles afresh
@@ -102,7 +102,7 @@ def test_outcome_labels():
     assert run_episode(trap, ProbabilisticAPF(), seed=0).summary["outcome"] == "stuck"
     wall = Scenario("wall", (0.0, 0.0), (30.0, 0.0),
                     (ObstaclePrior((5.0, 0.0), ((1.0, 0.0), (0.0, 1.0)), truth=(5.0, 0.0)),))
-    from planning.planners import Command
+    from papf.planning.planners import Command
 
     class Blind:  # ignores every obstacle
         name = "blind"

@@ -16,10 +16,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from experiments import runner as runner_module
-from experiments.analysis import mean_interval, paired_difference, rate_interval, summarize
-from experiments.runner import SerialExecutor, load_results, run_grid, run_seed
-from experiments.spec import DEFAULT_GRID, SpecError, load_spec, parse_spec
+from papf.experiments import runner as runner_module
+from papf.experiments.analysis import mean_interval, paired_difference, rate_interval, summarize
+from papf.experiments.runner import SerialExecutor, load_results, run_grid, run_seed
+from papf.experiments.spec import DEFAULT_GRID, SpecError, load_spec, parse_spec
 
 ISSUE_EXAMPLE = """
 replicates = 20
@@ -271,7 +271,7 @@ run = { max_steps = 200 }
 
 
 def _papf(*args):
-    return subprocess.Popen([sys.executable, "-m", "experiments.cli", "grid", "run", *args],
+    return subprocess.Popen([sys.executable, "-m", "papf.experiments.cli", "grid", "run", *args],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
 
 
@@ -280,7 +280,7 @@ def uninterrupted(tmp_path_factory):
     """The kill grid's spec and its table, run once without interruption."""
     folder = tmp_path_factory.mktemp("kill")
     spec = write_spec(folder, KILL_SPEC)
-    assert subprocess.run([sys.executable, "-m", "experiments.cli", "grid", "run", str(spec), "--out",
+    assert subprocess.run([sys.executable, "-m", "papf.experiments.cli", "grid", "run", str(spec), "--out",
                            str(folder / "reference"), "--workers", "0", "--quiet"], capture_output=True).returncode == 0
     return spec, table(folder / "reference")[0]
 
@@ -303,7 +303,7 @@ def test_sigkill_and_rerun_gives_the_uninterrupted_table(tmp_path, backend, unin
         process.wait()
         written.append(len(load_results(out)[0]) if list((out / "runs").glob("part-*.parquet")) else 0)
     assert written[-1] < 40  # killed part-way through
-    finish = subprocess.run([sys.executable, "-m", "experiments.cli", "grid", "run", str(spec), "--out", str(out),
+    finish = subprocess.run([sys.executable, "-m", "papf.experiments.cli", "grid", "run", str(spec), "--out", str(out),
                              *backend, "--quiet"], capture_output=True, text=True)
     assert finish.returncode == 0, finish.stderr
     killed, _ = table(out)
@@ -364,7 +364,7 @@ def test_an_existing_dask_cluster_by_address(tmp_path):
         axes = { "planner.name" = ["apf"], "planner.eta" = [300.0, 600.0] }
     """))
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-        done = subprocess.run([sys.executable, "-m", "experiments.cli", "grid", "run", str(spec_file), "--out",
+        done = subprocess.run([sys.executable, "-m", "papf.experiments.cli", "grid", "run", str(spec_file), "--out",
                                str(tmp_path / "cluster"), "--dask", cluster.scheduler_address, "--quiet"],
                               capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
@@ -377,7 +377,7 @@ def test_an_existing_dask_cluster_by_address(tmp_path):
 def test_oracle_predictions_are_calibrated(tmp_path):
     # with the oracle the planner's p_i is the probability under the very prior the truth
     # is drawn from, so the observed frequency must agree within its interval
-    from experiments.analysis import calibration_table
+    from papf.experiments.analysis import calibration_table
 
     spec = parse_spec({"replicates": 150, "seed": 3, "steps": True, "base": {"scenario": "paper-case2"},
                        "axes": {"planner.name": ["papf"]}})
@@ -429,7 +429,7 @@ def _shards(out):
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "experiments.cli", *args], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "papf.experiments.cli", *args], capture_output=True, text=True)
 
 
 def test_a_second_runner_is_refused_naming_the_holder_and_no_row_is_lost(tmp_path):
@@ -456,7 +456,7 @@ def test_a_second_runner_is_refused_naming_the_holder_and_no_row_is_lost(tmp_pat
 def test_runners_started_together_one_runs_and_the_table_is_complete(tmp_path, uninterrupted):
     spec, expected = uninterrupted
     out = tmp_path / "race"
-    processes = [subprocess.Popen([sys.executable, "-m", "experiments.cli", "grid", "run", str(spec), "--out",
+    processes = [subprocess.Popen([sys.executable, "-m", "papf.experiments.cli", "grid", "run", str(spec), "--out",
                                    str(out), "--workers", "1", "--quiet"], stdout=subprocess.DEVNULL,
                                   stderr=subprocess.PIPE, text=True) for _ in range(3)]
     codes = sorted(p.wait(timeout=180) for p in processes)
@@ -496,7 +496,7 @@ def test_shards_hold_many_runs_whatever_the_number_of_cells(tmp_path):
 def test_a_killed_worker_costs_at_most_its_runs(tmp_path, uninterrupted):
     spec, expected = uninterrupted
     out = tmp_path / "worker"
-    process = subprocess.Popen([sys.executable, "-m", "experiments.cli", "grid", "run", str(spec), "--out", str(out),
+    process = subprocess.Popen([sys.executable, "-m", "papf.experiments.cli", "grid", "run", str(spec), "--out", str(out),
                                 "--workers", "2", "--flush-every", "0"], stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True)
     assert _wait_for(lambda: _shards(out) >= 1 and len(_children(process.pid)) >= 2)
@@ -514,7 +514,7 @@ def test_a_killed_worker_costs_at_most_its_runs(tmp_path, uninterrupted):
 def test_sigterm_stops_the_workers_and_leaves_a_resumable_directory(tmp_path, uninterrupted):
     spec, expected = uninterrupted
     out = tmp_path / "term"
-    process = subprocess.Popen([sys.executable, "-m", "experiments.cli", "grid", "run", str(spec), "--out", str(out),
+    process = subprocess.Popen([sys.executable, "-m", "papf.experiments.cli", "grid", "run", str(spec), "--out", str(out),
                                 "--workers", "2", "--quiet", "--flush-every", "0"], stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True)
     assert _wait_for(lambda: _shards(out) >= 1 and len(_children(process.pid)) >= 2)

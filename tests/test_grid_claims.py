@@ -13,9 +13,9 @@ from concurrent.futures import ProcessPoolExecutor
 
 import pytest
 
-from experiments.analysis import paired_difference, summarize
-from experiments.runner import load_results, run_grid
-from experiments.spec import DEFAULT_GRID, parse_spec
+from papf.experiments.analysis import paired_difference, summarize
+from papf.experiments.runner import load_results, run_grid
+from papf.experiments.spec import DEFAULT_GRID, parse_spec
 
 MOVING = DEFAULT_GRID.with_name("moving.toml")
 HELD_OUT = 1000  # added to the shipped spec's seed

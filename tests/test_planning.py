@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from pipeline.vehicles import HolonomicVehicle, VehicleState
-from planning import collision_probability
-from planning.planners import ClassicAPF, Command, Planner, ProbabilisticAPF
-from planning.potentials import (
+from papf.pipeline.vehicles import HolonomicVehicle, VehicleState
+from papf.planning import collision_probability
+from papf.planning.planners import ClassicAPF, Command, Planner, ProbabilisticAPF
+from papf.planning.potentials import (
     MIN_COMPLEMENT,
     attraction_force,
     heading_from_force,
@@ -18,7 +18,7 @@ from planning.potentials import (
     paper_repulsion,
     probability_potential,
 )
-from planning.registry import PLANNERS, make_planner
+from papf.planning.registry import PLANNERS, make_planner
 
 O1_MEAN = np.array([[12.0, 9.0]])
 O1_COV = np.array([[[3.6, 1.2], [1.2, 2.4]]])
@@ -160,7 +160,7 @@ def test_holonomic_vehicle_is_eq5():
 
 
 def test_unicycle_turns_at_most_its_rate_and_accelerates_within_its_limit():
-    from pipeline.vehicles import UnicycleVehicle
+    from papf.pipeline.vehicles import UnicycleVehicle
 
     vehicle = UnicycleVehicle(speed=2.0, max_turn_rate=0.5, max_acceleration=1.0)
     state = VehicleState(0.0, 0.0, 0.0, 0.0)
@@ -180,8 +180,8 @@ def test_unicycle_turns_at_most_its_rate_and_accelerates_within_its_limit():
 def test_a_slow_turning_fast_vehicle_reacts_too_late():
     # the paper's remark, in the closed loop: same planner, the unicycle at 3 m/s that turns
     # at 0.2 rad/s comes closer to the obstacle than the holonomic vehicle at 1 m/s
-    from pipeline import get_scenario, run_episode
-    from pipeline.vehicles import UnicycleVehicle
+    from papf.pipeline import get_scenario, run_episode
+    from papf.pipeline.vehicles import UnicycleVehicle
 
     scenario = get_scenario("paper-case1")
     agile = run_episode(scenario, ProbabilisticAPF(), seed=0)
@@ -191,7 +191,7 @@ def test_a_slow_turning_fast_vehicle_reacts_too_late():
 
 
 def test_risk_sampling_keeps_the_risk_bound_when_it_can():
-    from planning.planners import RiskSampling
+    from papf.planning.planners import RiskSampling
 
     planner = RiskSampling(risk_bound=0.05)
     means, covs = np.array([[6.0, 0.0]]), np.array([np.eye(2)])

@@ -10,13 +10,13 @@ import pandas as pd
 import pytest
 from scipy.spatial import cKDTree
 
-from experiments.analysis import paired_difference, summarize, world_bootstrap
-from experiments.runner import load_results, run_grid
-from experiments.spec import SpecError, parse_spec
-from pipeline import get_scenario, run_episode
-from pipeline.path_risk import obstacle_path_probability, path_probability
-from planning.registry import make_planner
-from tracking import make_tracker
+from papf.experiments.analysis import paired_difference, summarize, world_bootstrap
+from papf.experiments.runner import load_results, run_grid
+from papf.experiments.spec import SpecError, parse_spec
+from papf.pipeline import get_scenario, run_episode
+from papf.pipeline.path_risk import obstacle_path_probability, path_probability
+from papf.planning.registry import make_planner
+from papf.tracking import make_tracker
 
 Z = 1.959964  # the normal 97.5 % quantile
 

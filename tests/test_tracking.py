@@ -7,19 +7,19 @@ import math
 import numpy as np
 import pytest
 
-from pipeline import ObstaclePrior, Scenario, get_scenario, run_episode
-from planning.planners import ProbabilisticAPF
-from tracking import TRACKERS, EstimateSet, KalmanTracker, RangeBearingSensor, Scan, Tracker, make_tracker
-from tracking.association import GNNAssociator
-from tracking.filters import FILTERS, repair_covariance
-from tracking.measurements import (
+from papf.pipeline import ObstaclePrior, Scenario, get_scenario, run_episode
+from papf.planning.planners import ProbabilisticAPF
+from papf.tracking import TRACKERS, EstimateSet, KalmanTracker, RangeBearingSensor, Scan, Tracker, make_tracker
+from papf.tracking.association import GNNAssociator
+from papf.tracking.filters import FILTERS, repair_covariance
+from papf.tracking.measurements import (
     converted_covariance,
     polar_to_cartesian,
     range_bearing,
     range_bearing_jacobian,
     wrap_angle,
 )
-from tracking.models import ConstantVelocityModel, StaticModel
+from papf.tracking.models import ConstantVelocityModel, StaticModel
 
 POSE = np.array([1.0, 2.0, 0.5])
 R = np.diag([0.25, math.radians(2.0) ** 2])
@@ -295,7 +295,7 @@ def test_perfect_sensor_converges_to_the_truth():
 
 
 def test_truth_is_drawn_from_the_prior_and_shared_across_planners():
-    from planning.planners import ClassicAPF
+    from papf.planning.planners import ClassicAPF
     scenario = get_scenario("paper-case2")
     a = run_episode(scenario, ProbabilisticAPF(), seed=9, tracker=make_tracker("ekf"), max_steps=5).steps
     b = run_episode(scenario, ClassicAPF(), seed=9, tracker=make_tracker("ekf"), max_steps=5).steps
@@ -313,14 +313,14 @@ def test_constant_velocity_model_runs_in_every_filter():
 
 
 def test_repaired_covariances_are_counted(monkeypatch):
-    import tracking.trackers as trackers_module
+    import papf.tracking.trackers as trackers_module
 
     class Repairing(FILTERS["ekf"]):  # noqa: D401 - a stand-in that reports a repair
         def update(self, z, pose, R):
             nis, _ = super().update(z, pose, R)
             return nis, True
 
-    monkeypatch.setitem(trackers_module.FILTERS, "ekf", Repairing)
+    monkeypatch.setattr(trackers_module, "FILTERS", trackers_module.FILTERS | {"ekf": Repairing})  # registries are read-only
     tracker = KalmanTracker()
     tracker.reset(_scenario((10.0, 0.0)), np.random.default_rng(0))
     tracker.update(0.0, POSE, scan_of(range_bearing(np.array([[10.0, 0.0]]), POSE)))
@@ -328,7 +328,7 @@ def test_repaired_covariances_are_counted(monkeypatch):
 
 
 def test_moving_obstacles_move_and_are_tracked_with_velocity():
-    from pipeline.scenarios import MOVING_SCENARIOS
+    from papf.pipeline.scenarios import MOVING_SCENARIOS
 
     assert set(MOVING_SCENARIOS) == {"crossing", "head-on", "overtaking", "mixed"}
     scenario = get_scenario("crossing")
@@ -393,7 +393,7 @@ def test_velocity_covariance_must_be_positive_semidefinite():
 
 
 def test_velocity_aware_planner_gives_way_earlier_to_a_crossing_obstacle():
-    from planning.planners import VelocityAwarePAPF
+    from papf.planning.planners import VelocityAwarePAPF
 
     # an obstacle 12 m ahead-right, coming across at 1 m/s: now it is far (p ≈ 0), but in
     # a few seconds it will be on the path; only the velocity-aware planner turns already
@@ -408,8 +408,8 @@ def test_velocity_aware_planner_gives_way_earlier_to_a_crossing_obstacle():
 
 
 def test_velocity_aware_planner_still_repels_an_obstacle_dead_ahead():
-    from planning.planners import VelocityAwarePAPF
-    from planning.registry import make_planner
+    from papf.planning.planners import VelocityAwarePAPF
+    from papf.planning.registry import make_planner
 
     # heading straight at a static obstacle: the worst predicted time is the one at which
     # the vehicle would be on it, where the gradient of p vanishes; the present repulsion
@@ -426,8 +426,8 @@ def test_velocity_aware_planner_still_repels_an_obstacle_dead_ahead():
 
 
 def test_velocity_aware_planner_predicts_with_the_vehicles_own_speed():
-    from pipeline.vehicles import UnicycleVehicle
-    from planning.planners import VelocityAwarePAPF
+    from papf.pipeline.vehicles import UnicycleVehicle
+    from papf.planning.planners import VelocityAwarePAPF
 
     seen = []
 
@@ -449,7 +449,7 @@ def test_velocity_aware_planner_predicts_with_the_vehicles_own_speed():
 
 
 def test_risk_sampling_predicts_moving_obstacles_along_its_rollouts():
-    from planning.planners import RiskSampling
+    from papf.planning.planners import RiskSampling
 
     # an obstacle 2 m ahead and 6 m to the right, coming across at 3 m/s: where it is now the
     # straight heading is admissible, but 2 s from now it would be on the path

@@ -19,10 +19,10 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
-from pipeline import get_scenario, run_episode
-from pipeline.metrics import nees, position_errors
-from planning.planners import ProbabilisticAPF
-from tracking import make_tracker
+from papf.pipeline import get_scenario, run_episode
+from papf.pipeline.metrics import nees, position_errors
+from papf.planning.planners import ProbabilisticAPF
+from papf.tracking import make_tracker
 
 RUNS = 100
 STEPS = 250  # 25 s of case 2: the approach and the pass between O1 and O2, O3 coming into range

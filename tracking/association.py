@@ -8,7 +8,8 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 from scipy.stats import chi2
 
-from tracking.measurements import range_bearing, range_bearing_jacobian, wrap_angle
+from papf.core.angles import wrap_angle
+from papf.tracking.measurements import range_bearing, range_bearing_jacobian
 
 
 @dataclass(frozen=True)

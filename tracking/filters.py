@@ -14,16 +14,19 @@ needed; the cubature filter, which ignores ``z_mean_fn``, is not used.
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter, KalmanFilter, MerweScaledSigmaPoints, UnscentedKalmanFilter
 
-from tracking.measurements import (
+from papf.core.angles import wrap_scalar
+from papf.core.registry import Registry
+from papf.tracking.measurements import (
     MIN_RANGE,
     circular_mean,
     converted_covariance,
     measurement_residual,
+    point_range_bearing,
+    point_range_bearing_jacobian,
     polar_to_cartesian,
 )
 
@@ -52,30 +55,19 @@ def repair_covariance(P: np.ndarray) -> tuple[np.ndarray, bool]:
     return (v * np.maximum(w, floor)) @ v.T, True
 
 
-def _point_range_bearing(px, py, pose):
-    dx, dy = px - pose[0], py - pose[1]
-    return math.hypot(dx, dy), math.atan2(dy, dx) - pose[2], dx, dy
-
-
 def _position_jacobian(x, pose, dim):
     """H = ∂h/∂x for one state column: the range/bearing Jacobian in the position block."""
-    _, _, dx, dy = _point_range_bearing(x[0, 0], x[1, 0], pose)
-    r2 = max(dx * dx + dy * dy, MIN_RANGE**2)
-    r = math.sqrt(r2)
-    H = np.zeros((2, dim))
-    H[0, 0], H[0, 1] = dx / r, dy / r
-    H[1, 0], H[1, 1] = -dy / r2, dx / r2
-    return H
+    return point_range_bearing_jacobian(x[0, 0], x[1, 0], pose, dim)
 
 
 def _position_measurement(x, pose):
-    r, b, _, _ = _point_range_bearing(x[0, 0], x[1, 0], pose)
-    return np.array([[r], [math.remainder(b, 2 * math.pi)]])
+    r, b = point_range_bearing(x[0, 0], x[1, 0], pose)
+    return np.array([[r], [b]])
 
 
 def _wrapped_residual(a, b):
     """z − ẑ for (2, 1) columns with the bearing wrapped (the EKF's ``residual``)."""
-    return np.array([[a[0, 0] - b[0, 0]], [math.remainder(a[1, 0] - b[1, 0], 2 * math.pi)]])
+    return np.array([[a[0, 0] - b[0, 0]], [wrap_scalar(a[1, 0] - b[1, 0])]])
 
 
 class _ColumnStateFilter:
@@ -136,8 +128,7 @@ class UKFFilter:
 
     @staticmethod
     def _hx(x, pose):
-        r, b, _, _ = _point_range_bearing(x[0], x[1], pose)
-        return np.array([r, math.remainder(b, 2 * math.pi)])
+        return np.array(point_range_bearing(x[0], x[1], pose))
 
     def predict(self, dt):
         self.kf.Q = self.model.Q(dt)
@@ -181,5 +172,5 @@ class ConvertedKFFilter(_ColumnStateFilter):
         return self._after_update()
 
 
-FILTERS = {"ekf": EKFFilter, "ukf": UKFFilter, "converted-kf": ConvertedKFFilter}
+FILTERS = Registry("filter", {"ekf": EKFFilter, "ukf": UKFFilter, "converted-kf": ConvertedKFFilter})
 __all__ = ["EKFFilter", "UKFFilter", "ConvertedKFFilter", "FILTERS", "MIN_RANGE", "repair_covariance"]

@@ -6,15 +6,14 @@ bearing relative to the sensor's heading [rad], wrapped to (−π, π].
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from papf.core.angles import wrap_angle, wrap_scalar
 
 # Below this range the bearing of a point is undefined; Jacobians use it as a floor.
 MIN_RANGE = 0.05
-
-
-def wrap_angle(angle):
-    """Angles wrapped to (−π, π]."""
-    return np.pi - np.mod(np.pi - np.asarray(angle, float), 2.0 * np.pi)
 
 
 def range_bearing(positions, pose):
@@ -35,6 +34,26 @@ def range_bearing_jacobian(positions, pose):
     H = np.empty((positions.shape[0], 2, 2))
     H[:, 0, 0], H[:, 0, 1] = dx / r, dy / r
     H[:, 1, 0], H[:, 1, 1] = -dy / r**2, dx / r**2
+    return H
+
+
+def point_range_bearing(px: float, py: float, pose) -> tuple[float, float]:
+    """h(x) of one point in scalar arithmetic (the filters' per-update form of
+    :func:`range_bearing`): (r, b), the bearing wrapped."""
+    dx, dy = px - pose[0], py - pose[1]
+    return math.hypot(dx, dy), wrap_scalar(math.atan2(dy, dx) - pose[2])
+
+
+def point_range_bearing_jacobian(px: float, py: float, pose, dim: int = 2) -> np.ndarray:
+    """H = ∂h/∂x (2, dim) of one point: the range/bearing Jacobian of
+    :func:`range_bearing_jacobian` in the position block, zeros elsewhere (a state of
+    ``dim`` entries, position first), the squared range floored at MIN_RANGE²."""
+    dx, dy = px - pose[0], py - pose[1]
+    r2 = max(dx * dx + dy * dy, MIN_RANGE**2)
+    r = math.sqrt(r2)
+    H = np.zeros((2, dim))
+    H[0, 0], H[0, 1] = dx / r, dy / r
+    H[1, 0], H[1, 1] = -dy / r2, dx / r2
     return H
 
 

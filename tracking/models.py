@@ -6,7 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planning.validation import check_positive
+from papf.core.registry import Registry
+from papf.core.validation import check_positive
 
 
 @dataclass(frozen=True)
@@ -69,4 +70,4 @@ class ConstantVelocityModel:
         return x, P
 
 
-MODELS = {"static": StaticModel, "constant-velocity": ConstantVelocityModel}
+MODELS = Registry("motion model", {"static": StaticModel, "constant-velocity": ConstantVelocityModel})

@@ -6,16 +6,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tracking.estimates import EstimateSet
-from tracking.sensors import check_update
+from papf.core.tracker import Tracker
+from papf.tracking.estimates import EstimateSet
+from papf.tracking.sensors import check_update
 
 
 @dataclass
-class OracleTracker:
+class OracleTracker(Tracker):
     """Hands the planner the scenario's μ/Σ of every obstacle, whatever is measured."""
 
     name: str = "oracle"
     needs_measurements = False
+    reports = ("tracker_model",)
 
     def reset(self, scenario, rng: np.random.Generator) -> None:
         obstacles = scenario.obstacles
@@ -44,5 +46,4 @@ class OracleTracker:
                                        cross_covs=t * self._velocity_cov + (self._accel**2 * t * t / 2)[:, None, None] * np.eye(2))
 
     def diagnostics(self) -> dict:
-        return {"dropped_measurements": 0, "repaired_covariances": 0, "reset_tracks": 0, "nis_mean": float("nan"),
-                "tracker_model": "prior"}
+        return {"tracker_model": "prior"}  # it counts nothing: the other columns take their absent values

@@ -1,15 +1,14 @@
-"""Trackers by name: a read-only mapping from registry name to a constructor."""
+"""Trackers by name (a :class:`papf.core.registry.Registry`)."""
 
 from __future__ import annotations
 
 from functools import partial
-from types import MappingProxyType
 
-from planning.registry import build
-from tracking.oracle import OracleTracker
-from tracking.trackers import KalmanTracker
+from papf.core.registry import Registry
+from papf.tracking.oracle import OracleTracker
+from papf.tracking.trackers import KalmanTracker
 
-TRACKERS = MappingProxyType({
+TRACKERS = Registry("tracker", {
     "oracle": OracleTracker,
     "ekf": partial(KalmanTracker, filter="ekf"),
     "ukf": partial(KalmanTracker, filter="ukf"),
@@ -19,4 +18,4 @@ TRACKERS = MappingProxyType({
 
 def make_tracker(name: str, **params):
     """A fresh tracker ``name`` built with ``params``."""
-    return build("tracker", TRACKERS, name, params)
+    return TRACKERS.build(name, **params)

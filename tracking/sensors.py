@@ -7,8 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planning.validation import check_positive
-from tracking.measurements import wrap_angle
+from papf.core.validation import check_positive
+from papf.core.angles import wrap_angle
+from papf.tracking.measurements import range_bearing
 
 
 @dataclass(frozen=True, eq=False)
@@ -119,9 +120,7 @@ class RangeBearingSensor:
         """A scan of the true obstacle positions ``truth`` (n, 2) from ``pose``."""
         pose = np.asarray(pose, float)
         truth = np.asarray(truth, float).reshape(-1, 2)
-        dx, dy = truth[:, 0] - pose[0], truth[:, 1] - pose[1]
-        r = np.hypot(dx, dy)
-        b = wrap_angle(np.arctan2(dy, dx) - pose[2])
+        r, b = range_bearing(truth, pose).T
         half_fov = 0.5 * self.field_of_view
         visible = (r <= self.max_range) & (np.abs(b) <= half_fov)
         detected = visible & (rng.random(truth.shape[0]) < self.detection_probability)

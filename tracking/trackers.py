@@ -9,33 +9,17 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
 
 import numpy as np
 from scipy.stats import chi2
 
-from tracking.association import GNNAssociator
-from tracking.estimates import EstimateSet
-from tracking.filters import FILTERS
-from tracking.measurements import MIN_RANGE, converted_covariance, polar_to_cartesian
-from tracking.models import MODELS, ConstantVelocityModel, StaticModel
-from tracking.sensors import check_update
-
-
-@runtime_checkable
-class Tracker(Protocol):
-    """Turns the detections of each scan into estimates for the planner.
-
-    ``reset`` starts an episode (the scenario gives the prior map, if the tracker uses one);
-    ``update`` is called every step with the sensor pose and the step's scan (``None``
-    between scans) and returns the estimates of all tracks.
-    """
-
-    name: str
-
-    def reset(self, scenario, rng: np.random.Generator) -> None: ...
-
-    def update(self, time: float, sensor_pose, scan) -> EstimateSet: ...
+from papf.core.tracker import Tracker
+from papf.tracking.association import GNNAssociator
+from papf.tracking.estimates import EstimateSet
+from papf.tracking.filters import FILTERS
+from papf.tracking.measurements import MIN_RANGE, converted_covariance, polar_to_cartesian
+from papf.tracking.models import MODELS, ConstantVelocityModel, StaticModel
+from papf.tracking.sensors import check_update
 
 
 @dataclass
@@ -51,7 +35,7 @@ class _Track:
 
 
 @dataclass
-class KalmanTracker:
+class KalmanTracker(Tracker):
     """Kalman-filter tracker with GNN association and M-of-N track management.
 
     Parameters
@@ -115,6 +99,7 @@ class KalmanTracker:
         self._tracks: list[_Track] = []
 
     needs_measurements = True
+    reports = ("dropped_measurements", "repaired_covariances", "reset_tracks", "nis_mean", "tracker_model")
 
     def params(self) -> dict:
         """The constructor's arguments as given (the model by name: "auto" follows the

@@ -1,0 +1,112 @@
+"""From an episode's :class:`~papf.pipeline.recording.Recording` to its tables: the
+truth–estimate pairing, the per-step table, the metrics and the outcome. Nothing here
+runs inside the loop; the columns are those of :mod:`papf.pipeline.schema`."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+from scipy.optimize import linear_sum_assignment
+
+from papf.pipeline import metrics, schema
+
+
+def pair_estimates(estimates, truth: np.ndarray) -> list[tuple[int, int, int]]:
+    """(obstacle, estimate index, index among the confirmed) for each paired obstacle: the
+    confirmed track assigned to it by least total distance (as tracking metrics such as
+    OSPA pair estimates with truths), so that two tracks that swap obstacles are each
+    scored against the obstacle they are at. The oracle's one estimate per obstacle, in
+    order, is paired as given."""
+    n = len(truth)
+    confirmed = np.flatnonzero(estimates.confirmed)
+    if len(estimates) == n == confirmed.size and np.array_equal(estimates.labels, np.arange(n)):
+        return [(i, i, i) for i in range(n)]
+    if confirmed.size and n:
+        gap = np.hypot(*(truth[:, None, :] - estimates.means[confirmed][None, :, :]).transpose(2, 0, 1))
+        rows, cols = linear_sum_assignment(gap)
+        return [(int(i), int(confirmed[c]), int(c)) for i, c in zip(rows, cols)]
+    return []
+
+
+def union_risk(p) -> float:
+    """p_any = 1 − Π(1 − p_i) of one step's probabilities."""
+    return 1.0 - math.prod(1.0 - float(v) for v in p)
+
+
+def steps_table(rec) -> pd.DataFrame:
+    """The per-step table (:data:`papf.pipeline.schema.STEP_COLUMNS`) of a recording."""
+    rows, n = rec.rows, rec.n
+    est = np.full((rows, n, 2), np.nan)
+    est_cov = np.full((rows, n, 2, 2), np.nan)
+    p = np.full((rows, n), np.nan)
+    tracks = np.zeros(rows, int)
+    ends = [start for start, _ in rec.spans[1:]] + [rows]
+    for (start, estimates), end in zip(rec.spans, ends):
+        tracks[start:end] = int(np.count_nonzero(estimates.confirmed))
+        for i, j, c in pair_estimates(estimates, rec.truth[start]):
+            est[start:end, i] = estimates.means[j]
+            est_cov[start:end, i] = estimates.covs[j]
+            p[start:end, i] = [rec.p[k][c] for k in range(start, end)]
+    p_any = np.array([union_risk(rec.p[k]) for k in range(rows)], float)
+    columns = {"step": np.arange(rows), "t": rec.t[:rows], "x": rec.xy[:rows, 0], "y": rec.xy[:rows, 1],
+               "heading": rec.heading[:rows], "heading_command": rec.command[:rows]}
+    for i in range(n):
+        columns[f"p_{i + 1}"] = p[:, i]
+    columns["p_any"] = p_any
+    columns["force_x"], columns["force_y"] = rec.force[:rows, 0], rec.force[:rows, 1]
+    columns["tracks"] = tracks
+    columns["detections"] = rec.detections[:rows]
+    for i in range(n):
+        s = i + 1
+        columns[f"truth_x_{s}"], columns[f"truth_y_{s}"] = rec.truth[:rows, i, 0], rec.truth[:rows, i, 1]
+        columns[f"est_x_{s}"], columns[f"est_y_{s}"] = est[:, i, 0], est[:, i, 1]
+        columns[f"est_sxx_{s}"] = est_cov[:, i, 0, 0]
+        columns[f"est_sxy_{s}"] = est_cov[:, i, 0, 1]
+        columns[f"est_syy_{s}"] = est_cov[:, i, 1, 1]
+    return pd.DataFrame(columns)
+
+
+def summary(rec, steps: pd.DataFrame, scenario, *, names: dict, seed, rules, tracker_report: dict) -> dict:
+    """The runs-table row (:data:`papf.pipeline.schema.RUN_COLUMNS`) of a recording and
+    its steps: ``names`` the planner, tracker and vehicle names, ``tracker_report`` what
+    the tracker's ``diagnostics()`` gave (a column it does not give takes its declared
+    ``absent`` value)."""
+    dt, k = rec.dt, rec.rows - 1
+    goal = np.asarray(scenario.goal, float)
+    state = rec.final_state
+    goal_distance = np.hypot(steps["x"].to_numpy() - goal[0], steps["y"].to_numpy() - goal[1])
+    outcome = rules.classify(reached=rec.reached, collided=rec.collided, goal_distance=goal_distance,
+                             command=steps["heading_command"].to_numpy(), dt=dt)
+    row = {
+        "scenario": scenario.name,
+        "planner": names["planner"],
+        "tracker": names["tracker"],
+        "vehicle": names["vehicle"],
+        "seed": seed_label(seed),
+        "outcome": outcome,
+        "collided": outcome == "collided",
+        "steps": int(k),
+        "time_to_goal_s": float(k * dt) if rec.reached else float("nan"),
+        "final_distance_m": float(math.hypot(state.x - goal[0], state.y - goal[1])),
+    }
+    row.update(metrics.episode_metrics(steps, rec.n, dt, scenario.danger_radius, rec.first_scan))
+    row.update(metrics.safety_metrics(row["min_clearance_m"], scenario))
+    row["spl"] = metrics.spl(rec.reached, row["path_length_m"], scenario.start, scenario.goal)
+    # the path cannot depend on the drawn world when the planner saw no measurement and drew
+    # no random number: every replicate then drives it, and its prior risk is the cell's rate
+    row["deterministic_path"] = bool(rec.deterministic)
+    row.update(metrics.prior_path_risk(steps, scenario) if rec.deterministic else metrics.NO_PRIOR_RISK)
+    for column in schema.TRACKER_COLUMNS:
+        row[column.name] = tracker_report.get(column.name, column.absent)
+    return {name: row[name] for name in schema.run_names()}
+
+
+def seed_label(seed):
+    """The runs table's ``seed``: an int seed as given, a SeedSequence's entropy, −1 for a Generator."""
+    if isinstance(seed, (int, np.integer)):
+        return int(seed)
+    if isinstance(seed, np.random.SeedSequence):
+        return int(seed.entropy) if isinstance(seed.entropy, int) else str(seed.entropy)
+    return -1
