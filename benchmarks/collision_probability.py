@@ -81,7 +81,7 @@ def peak_memory_mib(fn):
 
 
 def dblquad_probability(mu, cov, radius):
-    """Eq. (12) as printed, by scipy.integrate.dblquad in polar coordinates."""
+    """eq. (12) as printed, by scipy.integrate.dblquad in polar coordinates."""
     inv = np.linalg.inv(cov)
     norm = 1.0 / (2 * np.pi * np.sqrt(np.linalg.det(cov)))
 

@@ -306,7 +306,7 @@ def paired_difference(runs: pd.DataFrame, a, b, metric: str = "max_p_any", colum
     return pd.DataFrame(rows)
 
 
-def calibration_table(steps: pd.DataFrame, danger_radius: float = 5.0, bins: int = 10, by_run=None) -> pd.DataFrame:
+def calibration_table(steps: pd.DataFrame, danger_radius: float = 5.0, bins: int = 10) -> pd.DataFrame:
     """Reliability of the predicted probability of collision (the check the paper could not
     make): per bin of predicted p_i (one per obstacle and step, from the estimates the
     planner saw), the mean prediction and the observed frequency with which that obstacle's

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from papf.core.files import write_parquet
+
 
 class CommandLineError(Exception):
     """A user error: reported as one line, exit code 2."""
@@ -32,13 +34,6 @@ def writable_directory(text: str) -> Path:
     return path
 
 
-def write_parquet(frame: pd.DataFrame, path: Path) -> None:
-    """Write atomically: a reader never sees half a file."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    frame.to_parquet(tmp, index=False)
-    os.replace(tmp, path)
-
-
 def _paper(args) -> int:
     from papf.experiments.figures import paper_figures
     from papf.experiments.paper import compare, run_paper
@@ -56,13 +51,18 @@ def _paper(args) -> int:
 
 
 def _list(args) -> int:
+    from papf.experiments.spec import builtin_grids
     from papf.pipeline.scenarios import SCENARIOS
+    from papf.pipeline.vehicles import VEHICLES
     from papf.planning.registry import PLANNERS
+    from papf.tracking.filters import FILTERS
+    from papf.tracking.models import MODELS
     from papf.tracking.registry import TRACKERS
 
-    print("scenarios: " + ", ".join(SCENARIOS))
-    print("planners:  " + ", ".join(PLANNERS))
-    print("trackers:  " + ", ".join(TRACKERS))
+    for label, names in (("scenarios", SCENARIOS), ("planners", PLANNERS), ("trackers", TRACKERS),
+                         ("vehicles", VEHICLES), ("filters", FILTERS), ("motion models", MODELS),
+                         ("grids", builtin_grids())):
+        print(f"{label + ':':14} " + ", ".join(names))
     return 0
 
 
@@ -251,7 +251,7 @@ def build_parser() -> argparse.ArgumentParser:
     grid = sub.add_parser("grid", help="run and analyse experiment grids")
     grid_sub = grid.add_subparsers(dest="grid_command", required=True, parser_class=_Parser)
     run = grid_sub.add_parser("run", help="run a grid spec (default: the built-in grid)")
-    run.add_argument("spec", nargs="?", help="TOML grid spec")
+    run.add_argument("spec", nargs="?", help="TOML grid spec, or the name of a shipped one (papf list)")
     run.add_argument("--out", required=True, help="output directory")
     backend = run.add_mutually_exclusive_group()
     backend.add_argument("--workers", type=int, default=None, help="processes (0: serial; default one per core)")

@@ -47,16 +47,18 @@ def _cell_value(value):
     return repr(value)
 
 
-def run_columns(cell, scenario, planner, tracker, sensor, vehicle, dt, max_steps) -> dict:
-    """The dotted parameter columns of one run of ``cell`` with the stages built for it."""
+def run_columns(cell, stages) -> dict:
+    """The dotted parameter columns of one run of ``cell`` with the
+    :class:`~papf.experiments.spec.Stages` built for it."""
+    scenario, tracker = stages.scenario, stages.tracker
     columns = {"scenario": scenario.name}
-    for section, stage in (("planner", planner), ("tracker", tracker), ("vehicle", vehicle)):
+    for section, stage in (("planner", stages.planner), ("tracker", tracker), ("vehicle", stages.vehicle)):
         columns[f"{section}.name"] = cell.get(f"{section}.name", stage_name(stage))
         columns.update({f"{section}.{k}": v for k, v in stage_params(stage).items()})
     if tracker_traits(tracker).needs_measurements:
-        columns.update({f"sensor.{k}": v for k, v in stage_params(sensor).items()})
-    columns["run.dt"] = float(dt)
-    columns["run.max_steps"] = int(scenario.max_steps if max_steps is None else max_steps)
+        columns.update({f"sensor.{k}": v for k, v in stage_params(stages.sensor).items()})
+    columns["run.dt"] = float(stages.dt)
+    columns["run.max_steps"] = int(scenario.max_steps if stages.max_steps is None else stages.max_steps)
     return columns
 
 

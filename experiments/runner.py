@@ -30,6 +30,7 @@ import numpy as np
 import pandas as pd
 
 from papf.experiments.columns import run_columns
+from papf.core.files import atomic_write, write_parquet
 from papf.experiments.spec import Cell, GridSpec, build_stages
 from papf.pipeline.episode import run_episode
 
@@ -95,7 +96,7 @@ def _row_head(task: RunTask, root_seed: int, spec_hash: str, status: str, error:
             stages = build_stages(task.cell)
         except ValueError:
             stages = None
-    params = run_columns(task.cell, *stages) if stages is not None else dict(task.cell.params)
+    params = run_columns(task.cell, stages) if stages is not None else dict(task.cell.params)
     scenario = str(task.cell.get("scenario"))
     return {"run_id": task.run_id, "cell_id": task.cell.cell_id, "cell_index": task.cell.index,
             "replicate": task.replicate, "world_id": world_id(root_seed, scenario, task.replicate),
@@ -114,9 +115,8 @@ def run_one(task: RunTask, root_seed: int, keep_steps: bool, spec_hash: str = ""
         return row, None
     row = _row_head(task, root_seed, spec_hash, "ok", "", stages)
     try:
-        scenario, planner, tracker, sensor, vehicle, dt, max_steps = stages
-        episode = run_episode(scenario, planner, seed=run_seed(root_seed, scenario.name, task.replicate),
-                              tracker=tracker, sensor=sensor, vehicle=vehicle, dt=dt, max_steps=max_steps)
+        episode = run_episode(stages.scenario, stages.planner, seed=run_seed(root_seed, stages.scenario.name, task.replicate),
+                              **stages.episode_arguments())
         row.update({k: v for k, v in episode.summary.items() if k not in IDENTITY})
         if keep_steps:
             steps = episode.steps.assign(run_id=task.run_id)
@@ -245,7 +245,7 @@ class GridDirectory:
                 stale.unlink()
         content = {"spec": spec.raw, "spec_hash": spec.spec_hash, "seed": spec.seed, "replicates": spec.replicates,
                    "cells": len(spec.cells), "versions": package_versions()}
-        _atomic_write(self.path / MANIFEST, json.dumps(content, indent=2, sort_keys=True, default=str).encode())
+        atomic_write(self.path / MANIFEST, json.dumps(content, indent=2, sort_keys=True, default=str).encode())
 
     def finished(self) -> pd.DataFrame:
         """The latest row of every run already written (run_id, status)."""
@@ -265,7 +265,7 @@ class GridDirectory:
         as one table (``pandas.read_parquet(DIR / "runs")`` takes the first one's columns)."""
         # steps first: a runs shard means its runs are complete
         if steps:
-            _write_parquet(pd.concat(steps, ignore_index=True), self.steps / f"part-{sequence:06d}.parquet")
+            write_parquet(pd.concat(steps, ignore_index=True), self.steps / f"part-{sequence:06d}.parquet")
         frame = pd.DataFrame(rows)
         for name, kind in (parameters or {}).items():
             values = frame[name] if name in frame else pd.Series([None] * len(frame), index=frame.index, dtype=object)
@@ -277,19 +277,7 @@ class GridDirectory:
         head = [c for c in ROW_HEAD if c in frame]
         named = [c for c in (parameters or {}) if c in frame and c not in head]
         frame = frame[head + named + [c for c in frame.columns if c not in head and c not in named]]
-        _write_parquet(frame, self.runs / f"part-{sequence:06d}.parquet")
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
-
-
-def _write_parquet(frame: pd.DataFrame, path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    frame.to_parquet(tmp, index=False)
-    os.replace(tmp, path)
+        write_parquet(frame, self.runs / f"part-{sequence:06d}.parquet")
 
 
 @dataclass(frozen=True)

@@ -275,9 +275,27 @@ def _name(value, key: str):
     return value
 
 
-def build_stages(cell: Cell):
-    """(scenario, planner, tracker, sensor, vehicle, dt, max_steps) of one cell; a
-    SpecError names the offending key."""
+@dataclass(frozen=True)
+class Stages:
+    """What one cell runs: its scenario, the stages built for it, the sampling period
+    ``dt`` [s] and the step limit (None: the scenario's)."""
+
+    scenario: object
+    planner: object
+    tracker: object
+    sensor: object
+    vehicle: object
+    dt: float
+    max_steps: int | None
+
+    def episode_arguments(self) -> dict:
+        """The keywords of :func:`papf.pipeline.episode.run_episode` besides scenario, planner and seed."""
+        return {"tracker": self.tracker, "sensor": self.sensor, "vehicle": self.vehicle, "dt": self.dt,
+                "max_steps": self.max_steps}
+
+
+def build_stages(cell: Cell) -> Stages:
+    """The :class:`Stages` of one cell; a SpecError names the offending key."""
     try:
         scenario = get_scenario(_name(cell.get("scenario"), "scenario"))
     except SpecError:
@@ -337,7 +355,7 @@ def build_stages(cell: Cell):
     if max_steps is not None and (isinstance(max_steps, bool) or not isinstance(max_steps, int)
                                   or not 0 < max_steps <= MAX_STEPS):
         raise SpecError(f"run.max_steps must be a positive integer of at most {MAX_STEPS:,}, got {max_steps!r}")
-    return scenario, stages["planner"], stages["tracker"], sensor, vehicle, float(dt), max_steps
+    return Stages(scenario, stages["planner"], stages["tracker"], sensor, vehicle, float(dt), max_steps)
 
 
 def _axes(table, where: str) -> dict:
@@ -393,8 +411,8 @@ def _validate(base: dict, subgrids: tuple[Subgrid, ...]) -> list[str]:
         for params, _ in _probes(base, sub):
             cell = Cell(tuple(sorted(params.items())))
             stages = build_stages(cell)
-            columns.append(run_columns(cell, *stages))
-            scenario, planner, tracker, sensor, vehicle, dt, max_steps = stages
+            columns.append(run_columns(cell, stages))
+            scenario, tracker = stages.scenario, stages.tracker
             planner_fields = set(_valid_fields(PLANNERS[params["planner.name"]]))
             tracker_fields = set(_valid_fields(TRACKERS[params["tracker.name"]]))
             measures = tracker_traits(tracker).needs_measurements

@@ -11,15 +11,6 @@ from papf.core.angles import wrap_angle
 from papf.pipeline.path_risk import path_probability
 
 
-def union_probability(p: np.ndarray) -> np.ndarray:
-    """P(any obstacle in the danger zone) = 1 − Π(1 − p_i) for independent obstacles
-    (the risk of eq. (7)); p is (steps, n), the result (steps,)."""
-    if p.shape[-1] == 0:
-        return np.zeros(p.shape[:-1])
-    with np.errstate(divide="ignore"):  # p = 1 exactly gives log(0) = −inf, and 1 as it should
-        return -np.expm1(np.sum(np.log1p(-np.minimum(p, 1.0)), axis=-1))
-
-
 def path_length(x: np.ndarray, y: np.ndarray) -> float:
     return float(np.sum(np.hypot(np.diff(x), np.diff(y))))
 

@@ -122,11 +122,11 @@ class Scenario:
 O1 = ObstaclePrior((12.0, 9.0), ((3.6, 1.2), (1.2, 2.4)))
 O2 = ObstaclePrior((12.0, 15.0), ((3.6, -1.2), (-1.2, 2.4)))
 # Printed as [[3.6, -1.2], [-2, 2.4]], which is not symmetric and so not a covariance; we
-# read it as O2's matrix (NOTES.md). ObstaclePrior rejects the printed one.
+# read it as O2's matrix (docs/paper-notes.md). ObstaclePrior rejects the printed one.
 PRINTED_O3_COVARIANCE = ((3.6, -1.2), (-2.0, 2.4))
 O3 = ObstaclePrior((20.0, 28.0), ((3.6, -1.2), (-1.2, 2.4)))
 
-# The paper gives no start or goal; (0, 0) → (30, 30) is our assumption (NOTES.md).
+# The paper gives no start or goal; (0, 0) → (30, 30) is our assumption (docs/paper-notes.md).
 PAPER_START = (0.0, 0.0)
 PAPER_GOAL = (30.0, 30.0)
 

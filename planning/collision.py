@@ -5,7 +5,7 @@ one-dimensional forms of it are used, each where it is cheap and certain:
 :mod:`planning.rays` (rays from the obstacle mean, a self-certifying trapezoid rule with an
 exp per node; compiled) for moderate condition numbers, and :mod:`planning.chords` (chords
 along the minor axis, adaptive Gauss–Kronrod with error functions) for every case the
-first does not certify. See ``shared/paper/COLLISION-PROBABILITY.md``.
+first does not certify. See ``docs/collision-probability.md``.
 """
 
 from __future__ import annotations
@@ -86,16 +86,18 @@ def _gradient(mu, cov, radius):
 
 
 def collision_probability(mu_rel, cov, radius, *, complement: bool = False):
-    """Probability that an obstacle lies within ``radius`` of the vehicle, eq. (12).
+    """Probability that an obstacle lies within ``radius`` of the vehicle, eq. (12): the
+    density of the relative position δ = o − p (eq. (8)) integrated over the danger disk
+    (eq. (10)), written in the polar coordinates of eq. (11).
 
     Parameters
     ----------
     mu_rel : (..., 2) array [m]
-        Mean of the obstacle position relative to the vehicle, μ_δ = μ_o − p (eq. 9).
+        Mean of the obstacle position relative to the vehicle, μ_δ = μ_o − p, δ ~ N(μ_δ, Σ_o) (eq. (9)).
     cov : (..., 2, 2) array [m²]
         Covariance Σ_o of the obstacle position; symmetric positive definite.
     radius : float or (...) array [m]
-        Radius R_s of the danger zone C (eq. 6); positive.
+        Radius R_s of the danger zone C (eq. (6)); positive.
     complement : bool
         Return q = 1 − p, computed directly (to full relative accuracy when p → 1)
         rather than as 1 − p in floating point. Needed for ln(1 − p) in eq. (13).
@@ -121,7 +123,7 @@ def collision_probability(mu_rel, cov, radius, *, complement: bool = False):
 
 
 def collision_probability_gradient(mu_rel, cov, radius, *, with_probability: bool = False):
-    """Exact gradient of p (eq. 12) with respect to the vehicle position.
+    """Exact gradient of p (eq. (12)) with respect to the vehicle position.
 
     ∇_p p = −∂p/∂μ_δ is the density integrated over the circle |δ| = R_s times the
     outward normal (Leibniz rule), equivalently p Σ⁻¹(μ_δ − m) with m = E[δ | |δ| <= R_s].
@@ -143,8 +145,8 @@ def collision_probability_gradient(mu_rel, cov, radius, *, with_probability: boo
 
     References
     ----------
-    Tam & Anh, eq. (12), (14); the paper's eq. (15) differentiates the density at one
-    point instead (see NOTES.md).
+    Tam & Anh, eq. (12) and eq. (14); the paper's eq. (15) differentiates the density at one
+    point instead (see docs/paper-notes.md).
     """
     shape, mu, cov, radius = _prepare(mu_rel, cov, radius)
     grad = _gradient(mu, cov, radius).reshape(shape + (2,))

@@ -1,4 +1,4 @@
-"""Eq. (12) and its gradient wherever the fast ray rule does not certify itself; compiled.
+"""eq. (12) and its gradient wherever the fast ray rule does not certify itself; compiled.
 
 Each case goes, in order, to the first of these that applies:
 

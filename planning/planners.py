@@ -33,7 +33,7 @@ def _check_look_ahead(planner) -> None:
 
 def _own_speed(configured, reported) -> float:
     """The vehicle speed a look-ahead assumes: the configured one, else the one the episode
-    reports, else 1 m/s (eq. 5's u)."""
+    reports, else 1 m/s (eq. (5)'s u)."""
     if configured is not None:
         return float(configured)
     return 1.0 if reported is None else float(reported)
@@ -41,7 +41,7 @@ def _own_speed(configured, reported) -> float:
 
 @dataclass(frozen=True)
 class ProbabilisticAPF(Planner):
-    """The paper's probability-based APF: eq. (13), (16) read at δ = 0, (17)–(19).
+    """The paper's probability-based APF: eq. (13), eq. (16) read at δ = 0, eq. (17), eq. (18) and eq. (19).
 
     With ``exact=True`` the repulsion is the exact negative gradient of eq. (13),
     −η_p/(1 − p) ∇p (not in the paper; registered as ``papf-exact``).
@@ -69,7 +69,7 @@ class ProbabilisticAPF(Planner):
 
     def command(self, position, heading, goal, means, covs, rng):
         # (eq. (12) checks the estimates: a NaN mean is its ValueError, as for every planner)
-        force = self.epsilon * (goal - position)  # eq. (17)
+        force = potentials.attraction_force(position, goal, self.epsilon)
         p = _NO_OBSTACLES
         if len(means):
             if self.exact:
@@ -78,7 +78,7 @@ class ProbabilisticAPF(Planner):
             else:
                 p, q = potentials.relative_risk(position, means, covs, self.safety_radius)
                 repulsion = potentials.paper_repulsion(position, means, covs, p, q, self.eta_p)
-            force = force + repulsion.sum(axis=0)
+            force = force + repulsion.sum(axis=0)  # eq. (18): F_total = F_att + Σ F_rep,i
         return Command(potentials.heading_from_force(force, heading), force, p)
 
 
@@ -244,7 +244,7 @@ class VelocityAwarePAPF(Planner):
     def command(self, position, heading, goal, means, covs, rng, velocities=None, velocity_covs=None,
                 cross_covs=None, own_speed=None):
         check_estimates(position, goal, means, covs)
-        force = self.epsilon * (goal - position)
+        force = potentials.attraction_force(position, goal, self.epsilon)
         n = len(means)
         if not n:
             return Command(potentials.heading_from_force(force, heading), force, _NO_OBSTACLES)

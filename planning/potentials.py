@@ -17,24 +17,24 @@ from papf.planning.collision import collision_probability, collision_probability
 # already 1e6 times the potential's slope far away) and keeps its direction, which is all
 # that eq. (19) uses; without the floor q underflows to 0 and the force becomes inf/NaN.
 MIN_COMPLEMENT = 1e-6
-# Eq. (3) is singular at ρ = 0: the distance is floored here for the magnitude.
+# eq. (3) is singular at ρ = 0: the distance is floored here for the magnitude.
 MIN_DISTANCE = 0.1
 
 
 def attraction_force(position, goal, epsilon):
-    """Eq. (17): F_att = ε ρ_g n_vg = ε (goal − p). (Not −∇ of eq. (4), which is 2ε ρ_g.)"""
+    """eq. (17): F_att = ε ρ_g n_vg = ε (goal − p). (Not −∇ of eq. (4), which is 2ε ρ_g.)"""
     return epsilon * (np.asarray(goal, float) - np.asarray(position, float))
 
 
 def probability_potential(p, eta_p, *, q=None):
-    """Eq. (13): U_p = −η_p ln(1 − p), from the complement q when given (accurate as p → 1)."""
+    """eq. (13): U_p = −η_p ln(1 − p), from the complement q when given (accurate as p → 1)."""
     if q is None:
         return -eta_p * np.log1p(-np.asarray(p, float))
     return -eta_p * np.log(np.maximum(q, np.finfo(float).tiny))
 
 
 def paper_repulsion(position, means, covs, p, q, eta_p):
-    """Eq. (16) read at δ_i = 0 (NOTES.md): F_rep,i = η_p p_i/(1 − p_i) Σ_i⁻¹ (p − μ_i).
+    """eq. (16) read at δ_i = 0 (docs/paper-notes.md): F_rep,i = η_p p_i/(1 − p_i) Σ_i⁻¹ (p − μ_i).
 
     Returns (n, 2); along the Mahalanobis direction away from each obstacle mean.
     """
@@ -50,12 +50,12 @@ def paper_repulsion(position, means, covs, p, q, eta_p):
 
 
 def exact_repulsion(grad_p, q, eta_p):
-    """−∇U_p,i = −η_p/(1 − p_i) ∇_p p_i (eq. 14 with the exact gradient; our variant)."""
+    """−∇U_p,i = −η_p/(1 − p_i) ∇_p p_i (eq. (14) with the exact gradient; our variant)."""
     return -(eta_p / np.maximum(q, MIN_COMPLEMENT))[:, None] * grad_p
 
 
 def khatib_repulsion(position, obstacles, eta, rho0):
-    """Eq. (3)'s force η(1/ρ − 1/ρ0)/ρ² along the unit vector from obstacle to vehicle,
+    """eq. (3)'s force η(1/ρ − 1/ρ0)/ρ² along the unit vector from obstacle to vehicle,
     for ρ <= ρ0 (0 beyond). ρ is floored at MIN_DISTANCE for the magnitude; an obstacle
     exactly on the vehicle gives no direction and so no force."""
     away = np.asarray(position, float) - obstacles
@@ -67,7 +67,7 @@ def khatib_repulsion(position, obstacles, eta, rho0):
 
 
 def heading_from_force(force, fallback):
-    """Eq. (19): χ = atan2(F_y, F_x); ``fallback`` where the forces cancel exactly (a local
+    """eq. (19): χ = atan2(F_y, F_x); ``fallback`` where the forces cancel exactly (a local
     minimum, or no force at all), so the command is always defined."""
     fx, fy = float(force[0]), float(force[1])
     if fx == 0.0 and fy == 0.0 or not math.isfinite(fx + fy):

@@ -109,7 +109,7 @@ def _mp_minor_axis(mu, cov, radius, complement):
     ],
 )
 def test_hard_cases_match_30_digit_mpmath(condition, ratio, offset, complement):
-    # R up to 100 σ_minor, where fixed rules fail (COLLISION-PROBABILITY.md, point 1)
+    # R up to 100 σ_minor, where fixed rules fail (docs/collision-probability.md, point 1)
     sa = 0.05
     sb = sa * np.sqrt(condition)
     angle = 0.7

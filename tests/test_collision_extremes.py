@@ -1,4 +1,4 @@
-"""Eq. (12) over the whole regime a tracker can reach, and the limits beyond it.
+"""eq. (12) over the whole regime a tracker can reach, and the limits beyond it.
 
 Certified: relative error <= 1e-9 for p and for q = 1 - p (p + q = 1) wherever
 (|mu_rel| + R)/sigma_minor <= planning.general.MAX_SPAN (1e5), at any condition number

@@ -19,7 +19,7 @@ def test_paper_scenarios_are_as_assumed():
     case1, case2 = get_scenario("paper-case1"), get_scenario("paper-case2")
     assert case1.start == PAPER_START == (0.0, 0.0) and case1.goal == PAPER_GOAL == (30.0, 30.0)
     assert len(case1.obstacles) == 1 and len(case2.obstacles) == 3
-    assert case2.obstacles[2].cov == ((3.6, -1.2), (-1.2, 2.4))  # O3 corrected as in NOTES.md
+    assert case2.obstacles[2].cov == ((3.6, -1.2), (-1.2, 2.4))  # O3 corrected as in docs/paper-notes.md
 
 
 def test_printed_o3_covariance_is_rejected():

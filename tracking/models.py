@@ -29,7 +29,10 @@ class StaticModel:
     def Q(self, dt: float) -> np.ndarray:
         return self.q * dt * np.eye(2)
 
-    def initial(self, position, position_cov):
+    has_velocity = False  # the state is the position only
+
+    def initial(self, position, position_cov, velocity=None, velocity_cov=None):
+        """(x0, P0) from a position belief (a velocity belief, if given, is not part of the state)."""
         return np.asarray(position, float).copy(), np.asarray(position_cov, float).copy()
 
 
@@ -61,6 +64,8 @@ class ConstantVelocityModel:
         Q[np.ix_([1, 3], [1, 3])] = block
         return Q
 
+    has_velocity = True  # the state is (x, y, vx, vy)
+
     def initial(self, position, position_cov, velocity=(0.0, 0.0), velocity_cov=None):
         x = np.concatenate([np.asarray(position, float), np.asarray(velocity, float)])
         P = np.zeros((4, 4))
@@ -70,4 +75,4 @@ class ConstantVelocityModel:
         return x, P
 
 
-MODELS = Registry("motion model", {"static": StaticModel, "constant-velocity": ConstantVelocityModel})
+MODELS = Registry("model", {"static": StaticModel, "constant-velocity": ConstantVelocityModel})

@@ -7,31 +7,26 @@ rules; swapping EKF for UKF is swapping the ``filter`` name.
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.stats import chi2
 
 from papf.core.tracker import Tracker
 from papf.tracking.association import GNNAssociator
 from papf.tracking.estimates import EstimateSet
 from papf.tracking.filters import FILTERS
-from papf.tracking.measurements import MIN_RANGE, converted_covariance, polar_to_cartesian
+from papf.tracking.management import (
+    INITIATORS,
+    MissDeletion,
+    MOfNConfirmation,
+    NISDivergenceReset,
+    NoDivergenceReset,
+    Track,
+    detection_state,
+)
+from papf.tracking.measurements import MIN_RANGE
 from papf.tracking.models import MODELS, ConstantVelocityModel, StaticModel
 from papf.tracking.sensors import check_update
-
-
-@dataclass
-class _Track:
-    track_id: int
-    filter: object
-    confirmed: bool
-    label: int  # the true obstacle whose detection it took last (ground truth, for evaluation), −1 clutter
-    last_update: float
-    history: deque = field(default_factory=deque)  # hits/misses of scans it was in view for
-    misses: int = 0  # consecutive misses counted while in view
-    recent_nis: deque = field(default_factory=deque)
 
 
 @dataclass
@@ -43,8 +38,8 @@ class KalmanTracker(Tracker):
     filter : "ekf", "ukf" or "converted-kf" (filterpy ExtendedKalmanFilter,
         UnscentedKalmanFilter, KalmanFilter)
     model : motion model, by name or object; "auto" (the default) follows the scenario at
-        each reset: :class:`tracking.models.ConstantVelocityModel` when any obstacle moves,
-        else :class:`tracking.models.StaticModel` (a static model cannot follow a moving
+        each reset: :class:`papf.tracking.models.ConstantVelocityModel` when any obstacle moves,
+        else :class:`papf.tracking.models.StaticModel` (a static model cannot follow a moving
         obstacle, and the grid spec check warns when one is asked for on such a scenario)
     start : "prior" starts one confirmed track per obstacle of the scenario from its μ/Σ
         (as from a map or AIS); "measurement" starts tentative tracks from detections only,
@@ -60,6 +55,12 @@ class KalmanTracker(Tracker):
         exceeds the ``nis_reset_probability`` quantile of χ²(2W)/W, the track is restarted
         from its latest detection (P0 = J R Jᵀ), keeping its id. Counted in
         ``reset_tracks``.
+    divergence : the divergence part: None (the NIS monitor above), "off", or any object
+        with ``diverged(track, nis) -> bool``
+
+    Track management is composed of parts (:mod:`papf.tracking.management`): the
+    initiator (``start``), the confirmation (``confirm``), the deletion (``delete_after``)
+    and the divergence reset (``divergence``); each is swapped by its parameter.
     """
 
     filter: str = "ekf"
@@ -70,33 +71,41 @@ class KalmanTracker(Tracker):
     delete_after: int = 6
     nis_window: int = 5
     nis_reset_probability: float = 0.999
+    divergence: object = None
 
     def __post_init__(self):
         self.follows_scenario = isinstance(self.model, str) and self.model == "auto"
         self._model_label = self.model if isinstance(self.model, str) else getattr(self.model, "name", repr(self.model))
         if self.follows_scenario:
-            self.model = StaticModel()  # until reset sees the scenario
+            self._motion = StaticModel()  # until reset sees the scenario
         elif isinstance(self.model, str):  # by name, as a grid spec gives it
-            if self.model not in MODELS:
-                raise ValueError(f"unknown model {self.model!r}; known: {', '.join(MODELS)}")
-            self.model = MODELS[self.model]()
+            self._motion = MODELS.lookup(self.model)()
+        else:
+            self._motion = self.model
         if self.filter not in FILTERS:
             raise ValueError(f"unknown filter {self.filter!r}; known: {', '.join(FILTERS)}")
-        if self.start not in ("prior", "measurement"):
+        if self.start not in INITIATORS:
             raise ValueError(f"start must be 'prior' or 'measurement', got {self.start!r}")
         m, n = self.confirm
         if not (1 <= m <= n):
             raise ValueError(f"confirm must be (M, N) with 1 <= M <= N, got {self.confirm!r}")
-        if int(self.delete_after) != self.delete_after or self.delete_after < 1:
-            raise ValueError(f"delete_after must be a positive integer, got {self.delete_after!r}")
-        if int(self.nis_window) != self.nis_window or self.nis_window < 1:
-            raise ValueError(f"nis_window must be a positive integer, got {self.nis_window!r}")
-        if not 0 < self.nis_reset_probability < 1:
-            raise ValueError(f"nis_reset_probability must be in (0, 1), got {self.nis_reset_probability!r}")
-        w = int(self.nis_window)
-        self._nis_limit = float(chi2.ppf(self.nis_reset_probability, 2 * w) / w)
+        # the parts of track management (papf.tracking.management), from the parameters
+        self.initiator = INITIATORS[self.start]()
+        self.confirmation = MOfNConfirmation(m, n)
+        self.deletion = MissDeletion(self.delete_after)
+        if self.divergence is None:
+            self._divergence = NISDivergenceReset(self.nis_window, self.nis_reset_probability)
+        elif self.divergence == "off":
+            self._divergence = NoDivergenceReset()
+        elif hasattr(self.divergence, "diverged"):
+            self._divergence = self.divergence
+        else:
+            raise ValueError(f"divergence must be None (the NIS monitor), 'off' or an object with diverged(track, nis), "
+                             f"got {self.divergence!r}")
+        if self.divergence is None or self.divergence == "off":  # the NIS parameters are checked either way
+            NISDivergenceReset(self.nis_window, self.nis_reset_probability)
         self.name = self.filter
-        self._tracks: list[_Track] = []
+        self._tracks: list[Track] = []
 
     needs_measurements = True
     reports = ("dropped_measurements", "repaired_covariances", "reset_tracks", "nis_mean", "tracker_model")
@@ -104,13 +113,21 @@ class KalmanTracker(Tracker):
     def params(self) -> dict:
         """The constructor's arguments as given (the model by name: "auto" follows the
         scenario, and the model a run used is its ``tracker_model``)."""
-        return {"filter": self.filter, "model": self._model_label, "associator": self.associator,
-                "start": self.start, "confirm": self.confirm, "delete_after": self.delete_after,
-                "nis_window": self.nis_window, "nis_reset_probability": self.nis_reset_probability}
+        params = {"filter": self.filter, "model": self._model_label, "associator": self.associator,
+                  "start": self.start, "confirm": self.confirm, "delete_after": self.delete_after,
+                  "nis_window": self.nis_window, "nis_reset_probability": self.nis_reset_probability}
+        if self.divergence is not None:  # recorded only when swapped
+            params["divergence"] = self.divergence
+        return params
+
+    @property
+    def motion_model(self):
+        """The motion model in use (with ``model="auto"``, the one the last reset chose)."""
+        return self._motion
 
     def reset(self, scenario, rng):
         if self.follows_scenario:
-            self.model = ConstantVelocityModel() if any(o.moving for o in scenario.obstacles) else StaticModel()
+            self._motion = ConstantVelocityModel() if any(o.moving for o in scenario.obstacles) else StaticModel()
         self._tracks = []
         self._next_id = 0
         self._time = 0.0
@@ -118,16 +135,11 @@ class KalmanTracker(Tracker):
         self.repaired_covariances = 0
         self.reset_tracks = 0
         self.nis: list[float] = []
-        if self.start == "prior":
-            for label, obstacle in enumerate(scenario.obstacles):
-                if self.model.dim == 4:
-                    x0, P0 = self.model.initial(obstacle.mean, obstacle.cov, obstacle.velocity, obstacle.velocity_cov)
-                else:
-                    x0, P0 = self.model.initial(obstacle.mean, obstacle.cov)
-                self._spawn(x0, P0, confirmed=True, label=label, time=0.0)
+        for x0, P0, label in self.initiator.initial_tracks(scenario, self._motion):
+            self._spawn(x0, P0, confirmed=True, label=label, time=0.0)
 
     def _spawn(self, x0, P0, *, confirmed, label, time):
-        track = _Track(self._next_id, FILTERS[self.filter](self.model, x0, P0), confirmed, label, time)
+        track = Track(self._next_id, FILTERS[self.filter](self._motion, x0, P0), confirmed, label, time)
         self._next_id += 1
         self._tracks.append(track)
         return track
@@ -173,11 +185,9 @@ class KalmanTracker(Tracker):
                 track.label = int(origin[di])
             track.misses = 0
             track.history.append(True)
-            track.recent_nis.append(nis)
-            if len(track.recent_nis) > self.nis_window:
-                track.recent_nis.popleft()
-            if len(track.recent_nis) == self.nis_window and np.mean(track.recent_nis) > self._nis_limit:
-                self._restart(track, z[di], scan.R, pose)
+            if self._divergence.diverged(track, nis):  # restarted from its latest detection, keeping its id
+                track.filter = FILTERS[self.filter](self._motion, *detection_state(self._motion, z[di], scan.R, pose))
+                self.reset_tracks += 1
         for ti in missed:
             track = self._tracks[ti]
             track.misses += 1
@@ -188,41 +198,20 @@ class KalmanTracker(Tracker):
             if not track.confirmed and ti not in updated:
                 track.history.append(False)
         for di in unused:
-            point = polar_to_cartesian(z[di], pose)[0]
-            x0, P0 = self.model.initial(point, converted_covariance(z[di], scan.R, pose)[0])
+            x0, P0 = detection_state(self._motion, z[di], scan.R, pose)
             track = self._spawn(x0, P0, confirmed=False, label=int(origin[di]), time=time)
             track.history.append(True)
         self._manage()
 
-    def _restart(self, track, z, R, pose):
-        """Start the track again from its latest detection (the divergence monitor fired)."""
-        point = polar_to_cartesian(z, pose)[0]
-        x0, P0 = self.model.initial(point, converted_covariance(z, R, pose)[0])
-        track.filter = FILTERS[self.filter](self.model, x0, P0)
-        track.recent_nis.clear()
-        self.reset_tracks += 1
-
     def _manage(self):
-        m, n = self.confirm
-        kept = []
-        for track in self._tracks:
-            if track.confirmed:
-                if track.misses >= self.delete_after:
-                    continue
-            else:
-                hits = sum(track.history)
-                if hits >= m:
-                    track.confirmed = True
-                elif hits + (n - len(track.history)) < m:
-                    continue  # can no longer reach M of N
-            kept.append(track)
-        self._tracks = kept
+        self._tracks = [track for track in self._tracks
+                        if (self.deletion.keep(track) if track.confirmed else self.confirmation.keep(track))]
 
     def estimates(self) -> EstimateSet:
         tracks = self._tracks
         means = [t.filter.mean for t in tracks]
         covs = [t.filter.cov for t in tracks]
-        velocity = self.model.dim == 4
+        velocity = self._motion.has_velocity
         return EstimateSet(
             np.array([t.track_id for t in tracks], int),
             np.array([m[:2] for m in means], float).reshape(-1, 2),
@@ -241,4 +230,4 @@ class KalmanTracker(Tracker):
                 "repaired_covariances": self.repaired_covariances,
                 "reset_tracks": self.reset_tracks,
                 "nis_mean": float(np.mean(self.nis)) if self.nis else float("nan"),
-                "tracker_model": self.model.name}
+                "tracker_model": self._motion.name}
