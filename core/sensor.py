@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Protocol, runtime_checkable
+from typing import Protocol, runtime_checkable
 
 import numpy as np
-
-if TYPE_CHECKING:
-    from papf.tracking.sensors import Scan
 
 
 @runtime_checkable
@@ -21,4 +18,4 @@ class Sensor(Protocol):
 
     def scans_at(self, step: int) -> bool: ...
 
-    def measure(self, time: float, pose, truth, rng: np.random.Generator) -> Scan: ...
+    def measure(self, time: float, pose, truth, rng: np.random.Generator) -> "Scan": ...  # papf.tracking.sensors.Scan

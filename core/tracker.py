@@ -3,14 +3,11 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol, runtime_checkable
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from papf.core.contracts import declared, stage_name
-
-if TYPE_CHECKING:
-    from papf.tracking.estimates import EstimateSet
 
 
 @runtime_checkable
@@ -37,7 +34,7 @@ class Tracker(Protocol):
 
     def reset(self, scenario, rng: np.random.Generator) -> None: ...
 
-    def update(self, time: float, sensor_pose, scan) -> EstimateSet: ...
+    def update(self, time: float, sensor_pose, scan) -> "EstimateSet": ...  # papf.tracking.estimates.EstimateSet
 
     def diagnostics(self) -> dict:
         """The episode's values of the columns in ``reports`` (called once, at its end)."""

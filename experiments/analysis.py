@@ -21,16 +21,16 @@ import pandas as pd
 from scipy import stats
 
 from papf.pipeline.outcomes import OUTCOMES
+from papf.pipeline.schema import SUMMARY
 
 CONFIDENCE = 0.95
 BOOTSTRAP_RESAMPLES = 2000
-# rates: (name in the summary, 0/1 column of the runs table); the ``outcome`` labels are added
-RATES = (("danger_zone", "entered_danger_zone"),)
-# means over the runs that finished (status ok): (column in the runs table, name)
-MEANS = (("max_p_any", "peak_p"), ("mean_p_any", "mean_p"), ("min_clearance_m", "clearance_m"),
-         ("violation_depth_m", "violation_depth_m"), ("time_in_danger_s", "time_in_danger_s"), ("spl", "spl"))
-# means over the runs that reached the goal only (a stuck run's chattering is no path)
-REACHED_MEANS = (("path_length_m", "path_length_m"), ("time_to_goal_s", "time_to_goal_s"))
+# the statistics of a summary, as papf.pipeline.schema declares them: rates (share of the
+# finished runs), means over the finished runs, and means over the runs that reached the
+# goal only (a stuck run's chattering is no path)
+RATES = tuple((s.name.removesuffix("_rate"), s.column) for s in SUMMARY if s.kind == "rate")
+MEANS = tuple((s.column, s.name) for s in SUMMARY if s.kind == "mean")
+REACHED_MEANS = tuple((s.column, s.name) for s in SUMMARY if s.kind == "reached mean")
 QUANTILES = ((0.05, "clearance_q05_m"), (0.5, "clearance_q50_m"))
 DEFAULT_BY = ("scenario", "planner.name", "tracker.name")
 # the exact rate of a deterministic cell: the prior risk of its path (pipeline.path_risk)
