@@ -1,11 +1,11 @@
 """Experiments: the paper runs, grids of runs, their tables and figures.
 
-``experiments.load_results(DIR)`` returns the (runs, steps) DataFrames of a grid directory.
+``papf.experiments.load_results(DIR)`` returns the (runs, steps) DataFrames of a grid directory.
 """
 
 
 def load_results(path):
-    """(runs, steps) of a grid output directory; see :func:`experiments.runner.load_results`."""
+    """(runs, steps) of a grid output directory; see :func:`papf.experiments.runner.load_results`."""
     from papf.experiments.runner import load_results as load
 
     return load(path)

@@ -33,7 +33,7 @@ MEANS = tuple((s.column, s.name) for s in SUMMARY if s.kind == "mean")
 REACHED_MEANS = tuple((s.column, s.name) for s in SUMMARY if s.kind == "reached mean")
 QUANTILES = ((0.05, "clearance_q05_m"), (0.5, "clearance_q50_m"))
 DEFAULT_BY = ("scenario", "planner.name", "tracker.name")
-# the exact rate of a deterministic cell: the prior risk of its path (pipeline.path_risk)
+# the exact rate of a deterministic cell: the prior risk of its path (papf.pipeline.path_risk)
 EXACT = (("danger_zone_rate_exact", "prior_danger_p"), ("collided_rate_exact", "prior_collision_p"))
 _MATCH = 1e-9  # the prior risks of one cell's uncollided runs agree to this, or it is not deterministic
 

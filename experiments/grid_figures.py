@@ -25,7 +25,7 @@ def _axis_panels(runs):
             yield (tracker, axis, [c for c in varying if c != axis]), part
 
 
-# metrics whose population rate a deterministic cell has exactly (experiments.analysis)
+# metrics whose population rate a deterministic cell has exactly (papf.experiments.analysis)
 _EXACT = {"entered_danger_zone": "danger_zone_rate_exact", "collided": "collided_rate_exact"}
 
 

@@ -154,7 +154,7 @@ class GridSpec:
     raw: dict
     warnings: tuple[str, ...] = ()
     # every parameter column a run of the grid writes, and the kind of its values
-    # ("number" or "text"): the effective parameters of every stage (experiments.columns)
+    # ("number" or "text"): the effective parameters of every stage (papf.experiments.columns)
     parameters: dict = None
 
     @property

@@ -99,7 +99,7 @@ NO_PRIOR_RISK = {"prior_danger_p": float("nan"), "prior_collision_p": float("nan
 def prior_path_risk(steps: pd.DataFrame, scenario) -> dict:
     """The probability under the scenario's prior that a true obstacle comes within R_s
     (``prior_danger_p``) and within the collision radius (``prior_collision_p``) of this
-    episode's path (:mod:`pipeline.path_risk`); NaN for moving obstacles."""
+    episode's path (:mod:`papf.pipeline.path_risk`); NaN for moving obstacles."""
     if any(o.moving for o in scenario.obstacles):
         return dict(NO_PRIOR_RISK)
     path = steps[["x", "y"]].to_numpy(float)

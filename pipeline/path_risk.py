@@ -119,7 +119,7 @@ def obstacle_path_probability(path: np.ndarray, mean, cov, radius: float, nodes:
 
 def path_probability(path: np.ndarray, obstacles, radius: float) -> float:
     """P(some obstacle within ``radius`` of the path) under the obstacles' priors
-    (:class:`pipeline.scenarios.ObstaclePrior`, drawn independently); an obstacle with a
+    (:class:`papf.pipeline.scenarios.ObstaclePrior`, drawn independently); an obstacle with a
     fixed ``truth`` counts 1 or 0."""
     path = np.asarray(path, float)
     miss = 1.0

@@ -2,8 +2,8 @@
 
 The integral is the "2-D probability of collision" of conjunction analysis. Two exact
 one-dimensional forms of it are used, each where it is cheap and certain:
-:mod:`planning.rays` (rays from the obstacle mean, a self-certifying trapezoid rule with an
-exp per node; compiled) for moderate condition numbers, and :mod:`planning.chords` (chords
+:mod:`papf.planning.rays` (rays from the obstacle mean, a self-certifying trapezoid rule with an
+exp per node; compiled) for moderate condition numbers, and :mod:`papf.planning.chords` (chords
 along the minor axis, adaptive Gauss–Kronrod with error functions) for every case the
 first does not certify. See ``docs/collision-probability.md``.
 """
@@ -88,7 +88,7 @@ def _gradient(mu, cov, radius):
 def collision_probability(mu_rel, cov, radius, *, complement: bool = False):
     """Probability that an obstacle lies within ``radius`` of the vehicle, eq. (12): the
     density of the relative position δ = o − p (eq. (8)) integrated over the danger disk
-    (eq. (10)), written in the polar coordinates of eq. (11).
+    (eq. (10)), written in the polar coordinates of eq. (11); eq. (2) with S the danger disk.
 
     Parameters
     ----------

@@ -37,7 +37,7 @@ from papf.planning.quadrature import adaptive
 
 DROP = 70.0
 RTOL = 1e-11
-ACCEPT = 1e-10  # see planning.chords.ACCEPT
+ACCEPT = 1e-10  # see papf.planning.chords.ACCEPT
 _TWO_PI = 2.0 * math.pi
 
 
@@ -76,7 +76,7 @@ def _root(branch, lo, hi, A, B):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def critical_angles(R, sa, sb, da, db, gap, out):
+def critical_angles(R, da, db, gap, out):
     """Write candidate angles into ``out``: every critical point of F on the circle, and
     the four axis points; returns how many. ``gap`` is 1 − σ_a²/σ_b²."""
     n = 0
@@ -159,7 +159,7 @@ def _integrate(which, R, sa, sb, da, db, gap):
     """∮ of the q (which = 0) or gradient (which = 1) integrand over the windows where
     e^{−(F − F_min)/2} ≥ e^{−DROP}; returns (I0, I1, F_min, converged)."""
     angles = np.empty(16)
-    n = critical_angles(R, sa, sb, da, db, gap, angles)
+    n = critical_angles(R, da, db, gap, angles)
     for j in range(n):
         angles[j] = angles[j] % _TWO_PI
     pts = np.sort(angles[:n])

@@ -12,11 +12,11 @@ Each case goes, in order, to the first of these that applies:
 3. **small disk**: R²(|Σ⁻¹μ|² + tr Σ⁻¹) ≤ 1e−5, where the second-order expansion
    p = πR² N(0; μ, Σ) (1 + R²(|Σ⁻¹μ|² − tr Σ⁻¹)/8) is exact to ~1e−11 relative, in
    logarithms (R down to 1e−300 σ);
-4. otherwise p along minor-axis chords (:mod:`planning.chords`) and, when p > 0.99 (the
-   mean is then inside the disk), q = 1 − p around the circle (:mod:`planning.contour`);
+4. otherwise p along minor-axis chords (:mod:`papf.planning.chords`) and, when p > 0.99 (the
+   mean is then inside the disk), q = 1 − p around the circle (:mod:`papf.planning.contour`);
    the gradient always around the circle.
 
-Lengths are first divided by a power of two near σ_major (:mod:`planning.eigenframe`),
+Lengths are first divided by a power of two near σ_major (:mod:`papf.planning.eigenframe`),
 so no product over- or underflows whatever the units, and the determinant is formed
 without cancellation, so condition numbers to 10¹² are handled.
 """

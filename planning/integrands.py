@@ -1,6 +1,6 @@
 """The integrands of the general method for eq. (12), behind one switch.
 
-The compiled quadrature (:mod:`planning.quadrature`) calls ``integrand(kind, x, params)``
+The compiled quadrature (:mod:`papf.planning.quadrature`) calls ``integrand(kind, x, params)``
 rather than a function passed in, so that numba can cache it. Each returns three
 components (value, and for the gradient the two axes and the mass they are judged
 against), scaled by the peak of the density so that they lie in [0, 1] whatever p is.
@@ -20,7 +20,8 @@ CHORD, COMPLEMENT, GRADIENT = 0, 1, 2
 @numba.njit(cache=True, error_model="numpy")
 def log_chord_integrand(t_minus_da, h, h_minus_db, sa, sb, db):
     """ln(φ_a(t) D(h)): minor-axis density at t times the probability across the chord
-    of half-length h, from the differences t − d_a and h − |d_b| formed by the caller."""
+    of half-length h, from the differences t − d_a and h − |d_b| formed by the caller (the
+    density of eq. (1), factored in Σ's eigenframe: φ_a φ_b)."""
     za = t_minus_da / sa
     return -0.5 * za * za - math.log(sa) - LOG_SQRT_2PI + log_chord(h, db, sb, h_minus_db)
 

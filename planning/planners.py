@@ -145,7 +145,7 @@ class RiskSampling(Planner):
         current speed as the episode reports it (``own_speed``), else 1 m/s
 
     Moving obstacles are predicted along with the rollouts (constant velocity, the
-    covariance growing as in :func:`planning.prediction.predict_beliefs`); static ones
+    covariance growing as in :func:`papf.planning.prediction.predict_beliefs`); static ones
     stay where they are.
     """
 

@@ -1,6 +1,6 @@
 """Adaptive Gauss–Kronrod quadrature of one integral over given break points, compiled.
 
-The integrand is one of :mod:`planning.integrands`, chosen by ``kind`` (up to three
+The integrand is one of :mod:`papf.planning.integrands`, chosen by ``kind`` (up to three
 components integrated together, e.g. a gradient and the mass it is judged against). The
 interval with the largest error is halved until the summed error estimate is below the
 tolerance, as QUADPACK's QAG does; the number of sub-intervals is bounded, so the time

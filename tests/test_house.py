@@ -168,6 +168,16 @@ def test_track_management_parts_are_swapped_by_a_parameter():
     assert "divergence" not in make_tracker("ekf").params()  # recorded only when swapped
     with pytest.raises(ValueError, match="divergence must be"):
         make_tracker("ekf", divergence="sometimes")
+    class FirstHit:  # confirm a tentative track at its first hit; never delete a confirmed one
+        def keep(self, track):
+            track.confirmed = track.confirmed or any(track.history)
+            return True
+
+    eager = make_tracker("ekf", start="measurement", confirm=FirstHit(), delete_after=FirstHit())
+    strict = make_tracker("ekf", start="measurement")
+    for tracker in (eager, strict):
+        run_episode(scenario, ProbabilisticAPF(), seed=1, tracker=tracker, max_steps=3)
+    assert eager.estimates().confirmed.sum() > strict.estimates().confirmed.sum()
     measuring = make_tracker("ekf", start="measurement")
     measuring.reset(scenario, np.random.default_rng(0))
     assert len(measuring.estimates()) == 0 and type(measuring.initiator).__name__ == "MeasurementInitiator"

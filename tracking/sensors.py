@@ -7,8 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from papf.core.validation import check_positive
 from papf.core.angles import wrap_angle
+from papf.core.sensor import Sensor
+from papf.core.validation import check_positive
 from papf.tracking.measurements import range_bearing
 
 
@@ -73,7 +74,7 @@ def check_update(time, sensor_pose, scan) -> None:
 
 
 @dataclass(frozen=True)
-class RangeBearingSensor:
+class RangeBearingSensor(Sensor):
     """Range and bearing to each true obstacle, on the vehicle.
 
     Parameters

@@ -58,6 +58,10 @@ class KalmanTracker(Tracker):
     divergence : the divergence part: None (the NIS monitor above), "off", or any object
         with ``diverged(track, nis) -> bool``
 
+    ``start``, ``confirm`` and ``delete_after`` may likewise be a part: an object with
+    ``initial_tracks(scenario, model)`` (an initiator), ``keep(track)`` (a confirmation,
+    applied to tentative tracks; a deletion, applied to confirmed ones).
+
     Track management is composed of parts (:mod:`papf.tracking.management`): the
     initiator (``start``), the confirmation (``confirm``), the deletion (``delete_after``)
     and the divergence reset (``divergence``); each is swapped by its parameter.
@@ -84,15 +88,22 @@ class KalmanTracker(Tracker):
             self._motion = self.model
         if self.filter not in FILTERS:
             raise ValueError(f"unknown filter {self.filter!r}; known: {', '.join(FILTERS)}")
-        if self.start not in INITIATORS:
+        # the parts of track management (papf.tracking.management): each parameter is a
+        # part's setting, or the part itself
+        if hasattr(self.start, "initial_tracks"):
+            self.initiator = self.start
+        elif isinstance(self.start, str) and self.start in INITIATORS:
+            self.initiator = INITIATORS[self.start]()
+        else:
             raise ValueError(f"start must be 'prior' or 'measurement', got {self.start!r}")
-        m, n = self.confirm
-        if not (1 <= m <= n):
-            raise ValueError(f"confirm must be (M, N) with 1 <= M <= N, got {self.confirm!r}")
-        # the parts of track management (papf.tracking.management), from the parameters
-        self.initiator = INITIATORS[self.start]()
-        self.confirmation = MOfNConfirmation(m, n)
-        self.deletion = MissDeletion(self.delete_after)
+        if hasattr(self.confirm, "keep"):
+            self.confirmation = self.confirm
+        else:
+            m, n = self.confirm
+            if not (1 <= m <= n):
+                raise ValueError(f"confirm must be (M, N) with 1 <= M <= N, got {self.confirm!r}")
+            self.confirmation = MOfNConfirmation(m, n)
+        self.deletion = self.delete_after if hasattr(self.delete_after, "keep") else MissDeletion(self.delete_after)
         if self.divergence is None:
             self._divergence = NISDivergenceReset(self.nis_window, self.nis_reset_probability)
         elif self.divergence == "off":
