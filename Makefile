@@ -33,6 +33,7 @@ test-fast: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/collision_probability.py
 	$(BIN)/python benchmarks/tracker_steps.py
+	$(BIN)/python benchmarks/tracking_accuracy.py
 	$(BIN)/python benchmarks/planner_steps.py
 	$(BIN)/python benchmarks/grid_throughput.py
 	$(BIN)/python benchmarks/summary_speed.py

@@ -10,11 +10,17 @@ from __future__ import annotations
 import math
 import time
 
+import sys
+from pathlib import Path
+
 import numpy as np
 
 from papf.pipeline import ObstaclePrior, Scenario, get_scenario, run_episode
 from papf.planning.planners import ProbabilisticAPF
 from papf.tracking import RangeBearingSensor, make_tracker
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from tracking_accuracy import MANAGED  # noqa: E402
 
 
 def field(n, rng):
@@ -24,12 +30,12 @@ def field(n, rng):
     return Scenario(f"field-{n}", (0.0, 0.0), (30.0, 30.0), obstacles)
 
 
-def step_time(name, n, steps=200):
+def step_time(name, n, steps=200, **params):
     rng = np.random.default_rng(n)
     scenario = field(n, rng)
     truth = scenario.draw_truth(rng)
     sensor = RangeBearingSensor()
-    tracker = make_tracker(name)
+    tracker = make_tracker(name, **params)
     tracker.reset(scenario, rng)
     poses = [np.array([0.05 * k, 0.05 * k, math.pi / 4]) for k in range(steps)]
     scans = [sensor.measure(0.1 * k, poses[k], truth, rng) for k in range(steps)]
@@ -45,6 +51,11 @@ def main():
     for name in ("ekf", "ukf"):
         for n in (3, 30):
             print(f"  {name:<4s} {n:>3d} obstacles  {step_time(name, n) * 1e3:8.2f} ms per step")
+    print("the EKF with the track management of tests/tracking_accuracy.py (MANAGED), beside the default")
+    for n in (3, 30):
+        default, managed = step_time("ekf", n), step_time("ekf", n, **MANAGED)
+        print(f"  ekf  {n:>3d} obstacles  default {default * 1e3:6.2f} ms, managed {managed * 1e3:6.2f} ms "
+              f"per step (managed/default {managed / default:.2f})")
     scenario = get_scenario("paper-case2")
     best = float("inf")
     for _ in range(3):

@@ -131,9 +131,10 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
 
     rec.reached, rec.collided, rec.final_state = reached, collided, state
     rec.deterministic = sensor is None and planner_rng.bit_generator.state == planner_state
-    steps = evaluation.steps_table(rec)
+    spans = evaluation.paired_spans(rec)
+    steps = evaluation.steps_table(rec, spans)
     names = {"planner": plans.name, "tracker": tracks.name, "vehicle": drives.name}
     summary = evaluation.summary(rec, steps, scenario, names=names, seed=seed,
                                  rules=OutcomeRules() if outcome_rules is None else outcome_rules,
-                                 tracker_report=tracker_contract.diagnostics(tracker, tracks.reports))
+                                 tracker_report=tracker_contract.diagnostics(tracker, tracks.reports), spans=spans)
     return Episode(steps, summary)

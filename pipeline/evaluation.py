@@ -35,17 +35,62 @@ def union_risk(p) -> float:
     return 1.0 - math.prod(1.0 - float(v) for v in p)
 
 
-def steps_table(rec) -> pd.DataFrame:
+def paired_spans(rec) -> list[tuple[int, int, object, list]]:
+    """(first step, end, estimates, :func:`pair_estimates`) of each span of steps over which
+    the estimates did not change (the pairing is made at the span's first step)."""
+    ends = [start for start, _ in rec.spans[1:]] + [rec.rows]
+    return [(start, end, estimates, pair_estimates(estimates, rec.truth[start]))
+            for (start, estimates), end in zip(rec.spans, ends)]
+
+
+def tracking_metrics(rec, spans) -> dict:
+    """OSPA and GOSPA (:func:`papf.pipeline.metrics.ospa`, ``gospa``) between the confirmed
+    estimates and the truth, averaged over the steps after the first scan (every step
+    without a sensor); ``track_breaks`` (:func:`papf.pipeline.metrics.track_breaks`); and
+    ``false_tracks``, the confirmed tracks (distinct ids) that at some step were paired with
+    no obstacle while their last detection was clutter (ground truth: a second track of a
+    true obstacle is not false, nor is a track far from its obstacle; OSPA and GOSPA
+    measure those)."""
+    start = 0 if rec.first_scan is None else rec.first_scan
+    ospa_sum = gospa_sum = 0.0
+    paired_ids = np.full((rec.rows, rec.n), -1)
+    false = set()
+    for first, end, estimates, pairs in spans:
+        confirmed = np.flatnonzero(estimates.confirmed)
+        means = estimates.means[confirmed]
+        ids = estimates.track_ids
+        for i, j, _ in pairs:
+            paired_ids[first:end, i] = ids[j]
+        taken = {j for _, j, _ in pairs}
+        labels = estimates.labels
+        false.update(int(ids[j]) for j in confirmed if j not in taken and labels[j] < 0)
+        truth = rec.truth[first:end]
+        lo = max(first, start)
+        if lo >= end:
+            continue
+        if np.all(truth == truth[0]):  # a static world: one distance for the whole span
+            ospa_sum += (end - lo) * metrics.ospa(truth[0], means)
+            gospa_sum += (end - lo) * metrics.gospa(truth[0], means)
+        else:
+            for k in range(lo, end):
+                ospa_sum += metrics.ospa(rec.truth[k], means)
+                gospa_sum += metrics.gospa(rec.truth[k], means)
+    count = rec.rows - start
+    return {"ospa_m": ospa_sum / count if count > 0 else float("nan"),
+            "gospa_m": gospa_sum / count if count > 0 else float("nan"),
+            "track_breaks": metrics.track_breaks(paired_ids), "false_tracks": len(false)}
+
+
+def steps_table(rec, spans=None) -> pd.DataFrame:
     """The per-step table (:data:`papf.pipeline.schema.STEP_COLUMNS`) of a recording."""
     rows, n = rec.rows, rec.n
     est = np.full((rows, n, 2), np.nan)
     est_cov = np.full((rows, n, 2, 2), np.nan)
     p = np.full((rows, n), np.nan)
     tracks = np.zeros(rows, int)
-    ends = [start for start, _ in rec.spans[1:]] + [rows]
-    for (start, estimates), end in zip(rec.spans, ends):
+    for start, end, estimates, pairs in paired_spans(rec) if spans is None else spans:
         tracks[start:end] = int(np.count_nonzero(estimates.confirmed))
-        for i, j, c in pair_estimates(estimates, rec.truth[start]):
+        for i, j, c in pairs:
             est[start:end, i] = estimates.means[j]
             est_cov[start:end, i] = estimates.covs[j]
             p[start:end, i] = [rec.p[k][c] for k in range(start, end)]
@@ -68,7 +113,8 @@ def steps_table(rec) -> pd.DataFrame:
     return pd.DataFrame(columns)
 
 
-def summary(rec, steps: pd.DataFrame, scenario, *, names: dict, seed, rules, tracker_report: dict) -> dict:
+def summary(rec, steps: pd.DataFrame, scenario, *, names: dict, seed, rules, tracker_report: dict,
+            spans=None) -> dict:
     """The runs-table row (:data:`papf.pipeline.schema.RUN_COLUMNS`) of a recording and
     its steps: ``names`` the planner, tracker and vehicle names, ``tracker_report`` what
     the tracker's ``diagnostics()`` gave (a column it does not give takes its declared
@@ -92,6 +138,7 @@ def summary(rec, steps: pd.DataFrame, scenario, *, names: dict, seed, rules, tra
         "final_distance_m": float(math.hypot(state.x - goal[0], state.y - goal[1])),
     }
     row.update(metrics.episode_metrics(steps, rec.n, dt, scenario.danger_radius, rec.first_scan))
+    row.update(tracking_metrics(rec, paired_spans(rec) if spans is None else spans))
     row.update(metrics.safety_metrics(row["min_clearance_m"], scenario))
     row["spl"] = metrics.spl(rec.reached, row["path_length_m"], scenario.start, scenario.goal)
     # the path cannot depend on the drawn world when the planner saw no measurement and drew

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pandas as pd
+from scipy.optimize import linear_sum_assignment
 
 from papf.core.angles import wrap_angle
 from papf.pipeline.path_risk import path_probability
@@ -105,3 +106,51 @@ def prior_path_risk(steps: pd.DataFrame, scenario) -> dict:
     path = steps[["x", "y"]].to_numpy(float)
     return {"prior_danger_p": path_probability(path, scenario.obstacles, scenario.danger_radius),
             "prior_collision_p": path_probability(path, scenario.obstacles, scenario.collision_radius)}
+
+
+# Multi-object tracking metrics: cut-off distance c [m] and order p of OSPA and GOSPA
+OSPA_CUTOFF = 5.0
+OSPA_ORDER = 2
+
+
+def _assignment_costs(truth: np.ndarray, means: np.ndarray, c: float, p: int):
+    """The least total min(d, c)^p over assignments of the smaller set into the larger."""
+    d = np.hypot(truth[:, None, 0] - means[None, :, 0], truth[:, None, 1] - means[None, :, 1])
+    cost = np.minimum(d, c) ** p
+    rows, cols = linear_sum_assignment(cost)
+    return float(cost[rows, cols].sum()), d[rows, cols], rows, cols
+
+
+def ospa(truth: np.ndarray, means: np.ndarray, c: float = OSPA_CUTOFF, p: int = OSPA_ORDER) -> float:
+    """OSPA distance (Schuhmacher, Vo & Vo 2008) between the true positions (n, 2) and the
+    estimated ones (m, 2) [m]: ((min Σ min(d, c)^p + c^p |n − m|) / max(n, m))^(1/p);
+    0 when both are empty, c when one is."""
+    n, m = len(truth), len(means)
+    if n == 0 and m == 0:
+        return 0.0
+    if n == 0 or m == 0:
+        return float(c)
+    total, _, _, _ = _assignment_costs(truth, means, c, p)
+    return float(((total + c**p * abs(n - m)) / max(n, m)) ** (1.0 / p))
+
+
+def gospa(truth: np.ndarray, means: np.ndarray, c: float = OSPA_CUTOFF, p: int = OSPA_ORDER) -> float:
+    """GOSPA distance with α = 2 (Rahmathullah, García-Fernández & Svensson 2017) [m]:
+    (min Σ min(d, c)^p + c^p/2 (missed + false))^(1/p), not normalised by the set sizes,
+    so that a missed obstacle and a false track each cost c^p/2."""
+    n, m = len(truth), len(means)
+    if n == 0 or m == 0:
+        return float((c**p / 2 * (n + m)) ** (1.0 / p))
+    total, _, _, _ = _assignment_costs(truth, means, c, p)
+    return float((total + c**p / 2 * abs(n - m)) ** (1.0 / p))
+
+
+def track_breaks(paired_ids: np.ndarray) -> int:
+    """Times an obstacle's paired track changed identity: ``paired_ids`` (steps, n), the id
+    of the confirmed track paired with each obstacle at each step (−1: none); a gap in
+    between does not count, a different id after it does."""
+    breaks = 0
+    for column in np.asarray(paired_ids).T:
+        ids = column[column >= 0]
+        breaks += int(np.count_nonzero(ids[1:] != ids[:-1]))
+    return breaks

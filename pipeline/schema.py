@@ -88,6 +88,13 @@ RUN_COLUMNS = (
     Column("entered_danger_zone", "bool", "", "a true obstacle came within R_s"),
     Column("pos_rmse_m", "float", "m", "position RMSE of the paired estimates after the first scan"),
     Column("nees_mean", "float", "", "mean position NEES of the paired estimates after the first scan"),
+    Column("ospa_m", "float", "m", "OSPA distance (c = 5 m, p = 2) between the confirmed tracks and the true "
+           "obstacles, mean over the steps after the first scan"),
+    Column("gospa_m", "float", "m", "GOSPA distance (c = 5 m, p = 2, α = 2: a missed obstacle or a false track "
+           "costs c^p/2), mean over the same steps"),
+    Column("track_breaks", "int", "", "times an obstacle's paired track changed identity"),
+    Column("false_tracks", "int", "", "confirmed tracks of clutter: paired, at some step, with no obstacle while "
+           "their last detection was clutter"),
     Column("violation_depth_m", "float", "m", "max(0, R_s − minimum clearance): how deep, not only whether"),
     Column("collision_clearance_m", "float", "m", "minimum clearance minus the collision radius; negative is "
            "a collision"),
@@ -134,6 +141,11 @@ SUMMARY = (
     Statistic("violation_depth_m", "violation_depth_m", "mean"),
     Statistic("time_in_danger_s", "time_in_danger_s", "mean"),
     Statistic("spl", "spl", "mean"),
+    Statistic("ospa_m", "ospa_m", "mean"),
+    Statistic("gospa_m", "gospa_m", "mean"),
+    Statistic("track_breaks", "track_breaks", "mean"),
+    Statistic("false_tracks", "false_tracks", "mean"),
+    Statistic("reset_tracks", "reset_tracks", "mean"),
     Statistic("path_length_m", "path_length_m", "reached mean"),
     Statistic("time_to_goal_s", "time_to_goal_s", "reached mean"),
 )

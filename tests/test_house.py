@@ -186,6 +186,8 @@ def test_track_management_parts_are_swapped_by_a_parameter():
 # --- the shipped grids' tables are what they were before the restructuring -------------
 
 RECORDED = ROOT / "tests" / "data" / "shipped_rows.json"
+# runs-table columns declared after the recording: new tracking metrics
+ADDED_SINCE_RECORDING = ("ospa_m", "gospa_m", "track_breaks", "false_tracks")
 
 
 def canonical(value) -> str:
@@ -216,7 +218,9 @@ def test_runs_of_every_shipped_grid_reproduce_the_rows_recorded_before_the_restr
         row, _ = run_one(RunTask(entry["run_id"], cell, entry["replicate"]), spec.seed, False, spec.spec_hash)
         got = {k: canonical(v) for k, v in row.items() if k not in ("wall_time_s", "spec_hash")}
         want = {k: v for k, v in entry["values"].items() if k in got or v != "nan"}
-        assert got == want, f"{entry['grid']} {entry['run_id']}"
+        # columns added since the recording are new metrics, never changed ones
+        assert set(got) - set(want) <= set(ADDED_SINCE_RECORDING), f"{entry['grid']} {entry['run_id']}"
+        assert {k: got.get(k) for k in want} == want, f"{entry['grid']} {entry['run_id']}"
 
 
 if __name__ == "__main__":  # python tests/test_house.py BEFORE_DIR: record rows from tables saved before a change

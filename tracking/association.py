@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,37 +32,71 @@ class GNNAssociator:
             raise ValueError(f"gate_probability must be in (0, 1), got {self.gate_probability!r}")
         object.__setattr__(self, "gate", float(chi2.ppf(self.gate_probability, 2)))
 
-    def distances(self, means, covs, z, R, pose) -> np.ndarray:
-        """(n_tracks, n_detections) squared Mahalanobis distances of the innovations."""
+    def distances(self, means, covs, z, R, pose, *, with_log_det=False):
+        """(n_tracks, n_detections) squared Mahalanobis distances of the innovations (and
+        ln det S of each track's innovation covariance, when asked)."""
         predicted = range_bearing(means, pose)
         H = range_bearing_jacobian(means, pose)
         S = H @ covs @ np.swapaxes(H, -1, -2) + R
         y = z[None, :, :] - predicted[:, None, :]
         y[..., 1] = wrap_angle(y[..., 1])
         S_inv = np.linalg.inv(S)
-        return np.einsum("tdi,tij,tdj->td", y, S_inv, y)
+        d2 = np.einsum("tdi,tij,tdj->td", y, S_inv, y)
+        return (d2, np.linalg.slogdet(S)[1]) if with_log_det else d2
 
-    def associate(self, means, covs, z, R, pose, eligible=None):
+    def associate(self, means, covs, z, R, pose, eligible=None, first=None, detection=None, clutter=None):
         """(pairs, missed_tracks, free_detections).
 
         pairs : (track index, detection index) of the assignment over the ``eligible``
-            tracks (default all)
+            tracks (default all); the tracks flagged in ``first`` (e.g. the confirmed ones)
+            are assigned first, the others share the detections they left
         missed_tracks : eligible tracks that got no detection
         free_detections : detections inside no track's gate, eligible or not (these may
             start new tracks)
+
+        With ``detection`` (n,), the probability that each track's obstacle is detected in
+        this scan (P_d times the probability that it is in view), and ``clutter`` (m,), the
+        clutter density at each detection in (r, b), a pair is admissible only when the
+        detection is likelier from the track than from clutter: P N(y; 0, S) ≥ λ_c (the
+        clutter alternative of GNN's assignment). A track whose obstacle is likely out of
+        view then takes no clutter, and one in view takes its detections.
         """
         n, m = len(means), len(z)
         eligible = np.ones(n, bool) if eligible is None else np.asarray(eligible, bool)
         if n == 0 or m == 0:
             return [], [int(i) for i in np.flatnonzero(eligible)], list(range(m))
-        d2 = self.distances(means, covs, z, R, pose)
-        gate = self.gate
-        inside = d2 <= gate
-        cost = np.where(inside & eligible[:, None], d2, 1e12)
-        rows, cols = linear_sum_assignment(cost)
-        pairs = [(int(r), int(c)) for r, c in zip(rows, cols) if cost[r, c] < 1e12]
+        if detection is None or clutter is None:
+            d2 = self.distances(means, covs, z, R, pose)
+            admissible = d2 <= self.gate
+        else:
+            d2, log_det = self.distances(means, covs, z, R, pose, with_log_det=True)
+            with np.errstate(divide="ignore"):
+                log_track = np.log(np.asarray(detection, float))[:, None] - 0.5 * d2 - math.log(2 * math.pi) - 0.5 * log_det[:, None]
+                log_clutter = np.log(np.asarray(clutter, float))[None, :]
+            admissible = (d2 <= self.gate) & (log_track >= log_clutter)
+        inside = d2 <= self.gate
+        admissible = admissible & eligible[:, None]
+        if first is None:
+            pairs = _assign(np.where(admissible, d2, _NO), np.ones(m, bool))
+        else:
+            first = np.asarray(first, bool)
+            pairs = _assign(np.where(admissible & first[:, None], d2, _NO), np.ones(m, bool))
+            left = np.ones(m, bool)
+            left[[c for _, c in pairs]] = False
+            pairs += _assign(np.where(admissible & ~first[:, None] & left[None, :], d2, _NO), left)
         used_t = {r for r, _ in pairs}
         used_d = {c for _, c in pairs}
         missed = [i for i in range(n) if eligible[i] and i not in used_t]
         free = [j for j in range(m) if j not in used_d and not inside[:, j].any()]
         return pairs, missed, free
+
+
+_NO = 1e12  # the cost of an inadmissible pair
+
+
+def _assign(cost, columns):
+    """The admissible pairs of least total cost (``linear_sum_assignment``)."""
+    if not cost.size or not columns.any() or not (cost < _NO).any():
+        return []
+    rows, cols = linear_sum_assignment(cost)
+    return [(int(r), int(c)) for r, c in zip(rows, cols) if cost[r, c] < _NO]

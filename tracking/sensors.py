@@ -24,6 +24,10 @@ class Scan:
         (ground truth, for evaluation only: trackers must not use it except to label)
     max_range, field_of_view : the sensor's coverage, so a tracker can tell whether a
         track was in view when it was missed
+    detection_probability, clutter_rate : the sensor's P_d and mean number of false
+        detections per scan (uniform over the area in view), so that a tracker can weigh a
+        detection's fit to a track against its being clutter (a sensor that does not know
+        them leaves the defaults: every detection, no clutter)
     """
 
     time: float
@@ -33,6 +37,32 @@ class Scan:
     origin: np.ndarray
     max_range: float
     field_of_view: float
+    detection_probability: float = 1.0
+    clutter_rate: float = 0.0
+
+    def clutter_density(self) -> np.ndarray:
+        """The clutter's density at each detection in measurement space (r, b) [1/(m rad)]:
+        uniform over the area in view, λ 2r / (R_max² FOV)."""
+        r = np.asarray(self.z, float).reshape(-1, 2)[:, 0]
+        return self.clutter_rate * 2.0 * r / (self.max_range**2 * self.field_of_view)
+
+    def view_probability(self, means, covs) -> np.ndarray:
+        """The probability that each track's obstacle, N(mean, cov) (n, 2), (n, 2, 2), lies in
+        the coverage, from the normal along the line of sight (range) and across it (angle)."""
+        from scipy.special import ndtr
+
+        means = np.asarray(means, float).reshape(-1, 2)
+        d = means - self.pose[:2]
+        r = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)
+        u = d / r[:, None]
+        radial = np.sqrt(np.maximum(np.einsum("ni,nij,nj->n", u, covs, u), 1e-18))
+        inside = ndtr((self.max_range - r) / radial)
+        if self.field_of_view < 2 * math.pi:
+            v = np.stack([-u[:, 1], u[:, 0]], axis=-1)
+            across = np.sqrt(np.maximum(np.einsum("ni,nij,nj->n", v, covs, v), 1e-18)) / r
+            off = np.abs(wrap_angle(np.arctan2(d[:, 1], d[:, 0]) - self.pose[2]))
+            inside = inside * ndtr((0.5 * self.field_of_view - off) / across)
+        return inside
 
     def in_view(self, positions, margins=None) -> np.ndarray:
         """Whether each of the (n, 2) positions is inside the sensor's range and field of
@@ -133,4 +163,4 @@ class RangeBearingSensor(Sensor):
                             rng.uniform(-half_fov, half_fov, n_clutter)], axis=-1)
         return Scan(time, np.concatenate([z, clutter]).reshape(-1, 2), self.noise, pose,
                     np.concatenate([idx, np.full(n_clutter, -1)]).astype(int),
-                    self.max_range, self.field_of_view)
+                    self.max_range, self.field_of_view, self.detection_probability, self.clutter_rate)

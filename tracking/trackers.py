@@ -58,6 +58,14 @@ class KalmanTracker(Tracker):
     divergence : the divergence part: None (the NIS monitor above), "off", or any object
         with ``diverged(track, nis) -> bool``
 
+    in_view_only : associate a track only while it is surely in view (the default; its
+        misses are counted only then either way)
+    confirmed_first : assign the detections to confirmed tracks first, tentative tracks
+        sharing what they leave
+    clutter_test : admit a (track, detection) pair only when the detection is likelier from
+        the track (P_d times the chance the obstacle is in view, times N(y; 0, S)) than from
+        clutter (the scan's clutter density)
+
     ``start``, ``confirm`` and ``delete_after`` may likewise be a part: an object with
     ``initial_tracks(scenario, model)`` (an initiator), ``keep(track)`` (a confirmation,
     applied to tentative tracks; a deletion, applied to confirmed ones).
@@ -76,6 +84,9 @@ class KalmanTracker(Tracker):
     nis_window: int = 5
     nis_reset_probability: float = 0.999
     divergence: object = None
+    in_view_only: bool = True
+    confirmed_first: bool = False
+    clutter_test: bool = False
 
     def __post_init__(self):
         self.follows_scenario = isinstance(self.model, str) and self.model == "auto"
@@ -127,8 +138,11 @@ class KalmanTracker(Tracker):
         params = {"filter": self.filter, "model": self._model_label, "associator": self.associator,
                   "start": self.start, "confirm": self.confirm, "delete_after": self.delete_after,
                   "nis_window": self.nis_window, "nis_reset_probability": self.nis_reset_probability}
-        if self.divergence is not None:  # recorded only when swapped
-            params["divergence"] = self.divergence
+        # the parameters added since the shipped grids were recorded, only when not the default
+        for key, default in (("divergence", None), ("in_view_only", True), ("confirmed_first", False),
+                             ("clutter_test", False)):
+            if getattr(self, key) != default:
+                params[key] = getattr(self, key)
         return params
 
     @property
@@ -176,16 +190,31 @@ class KalmanTracker(Tracker):
         pose = np.asarray(scan.pose, float)
         means = np.array([t.filter.mean[:2] for t in self._tracks]).reshape(-1, 2)
         covs = np.array([t.filter.cov[:2, :2] for t in self._tracks]).reshape(-1, 2, 2)
-        # A track is associated, and its misses counted, only when its obstacle is surely in
-        # view: the predicted mean inside the coverage by three standard deviations of its
-        # major axis. A broad prior waiting at the edge of coverage would otherwise gather
-        # clutter (densest there) while its obstacle is still out of range, and a static
-        # track never recovers from such an update.
-        # (capped at 15 % of the range: a track whose uncertainty grows, as a moving
-        # obstacle's does while unseen, must still come into view)
+        # A track's misses are counted only when its obstacle is surely in view: the predicted
+        # mean inside the coverage by three standard deviations of its major axis (capped at
+        # 15 % of the range), so that an obstacle behind the vehicle or beyond its range is
+        # not forgotten. With in_view_only (the default) a track is also associated only then:
+        # a broad prior waiting at the edge of coverage would otherwise gather clutter. Without
+        # it, every track takes the detections that gate with it, in view or not, so that a
+        # track whose own covariance puts its margin outside the coverage stays associable.
         margins = np.minimum(3.0 * np.sqrt(np.linalg.eigvalsh(covs)[:, -1]), 0.15 * scan.max_range) if len(covs) else np.zeros(0)
         in_view = scan.in_view(means, margins) if len(means) else np.zeros(0, bool)
-        pairs, missed, unused = self.associator.associate(means, covs, z, scan.R, pose, eligible=in_view)
+        eligible = in_view if self.in_view_only else None
+        # (confirmed_first) confirmed tracks first: a tentative track started from an outlier of
+        # a confirmed one must not take that track's later detections (its broad P0 makes it
+        # look closer)
+        first = np.array([t.confirmed for t in self._tracks], bool) if self.confirmed_first else None
+        # and a detection goes to a track only if it is likelier from the track than from
+        # clutter, the track's P_d weighted by the chance that its obstacle is in view: a
+        # broad prior at the edge of coverage takes no clutter while its obstacle is away
+        detection = clutter = None
+        if self.clutter_test and len(means):
+            detection = scan.detection_probability * scan.view_probability(means, covs)
+            clutter = scan.clutter_density()[valid]
+        pairs, missed, unused = self.associator.associate(means, covs, z, scan.R, pose, eligible=eligible,
+                                                          first=first, detection=detection, clutter=clutter)
+        if not self.in_view_only:
+            missed = [ti for ti in missed if in_view[ti]]
         for ti, di in pairs:
             track = self._tracks[ti]
             nis, repaired = track.filter.update(z[di], pose, scan.R)

@@ -1,0 +1,36 @@
+"""Tracking accuracy on case 2 (PAPF path, default sensor): the default EKF beside the EKF
+with the track management of ``MANAGED`` (tests/tracking_accuracy.py), per obstacle
+O1/O2/O3: position RMSE while in view, coverage in view (a confirmed track within 5 m),
+the share of steps after the first scan whose ANEES over the runs lies in its two-sided
+95 % band, confirmed clutter tracks, track breaks and NIS restarts, on two disjoint seed
+sets, with tracks started from the prior map and from measurements; and the UKF beside
+the EKF.
+
+Run: ``.venv/bin/python benchmarks/tracking_accuracy.py`` (about 5 minutes). Prints the
+figures the README quotes.
+"""
+
+from __future__ import annotations
+
+import sys
+import warnings
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from tracking_accuracy import MANAGED, accuracy, report  # noqa: E402
+
+
+def main():
+    warnings.simplefilter("ignore", RuntimeWarning)  # ANEES of steps no run has an estimate at
+    for seeds in (range(0, 30), range(30, 60)):
+        for start in ("prior", "measurement"):
+            for label, params in (("default", {}), ("managed", MANAGED)):
+                result = accuracy(seeds, start=start, **params)
+                print(report(f"seeds {seeds.start}-{seeds.stop - 1} {start:<11s} {label}", result), flush=True)
+    # the UKF beside the EKF, on the same scans
+    for tracker in ("ekf", "ukf"):
+        print(report(f"seeds 0-29 prior       managed {tracker}", accuracy(range(30), tracker=tracker, **MANAGED)), flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,69 @@
+"""Tracking accuracy over many seeded episodes (helper for the tests and the benchmark):
+per true obstacle, the position RMSE while it is in view, the share of in-view steps it is
+covered by a confirmed track within the OSPA cut-off, and the share of steps after the
+first scan whose ANEES over the runs lies in its two-sided 95 % band; and false tracks."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.stats import chi2
+
+from papf.pipeline import metrics
+from papf.pipeline.episode import run_episode
+from papf.pipeline.scenarios import get_scenario
+from papf.planning.planners import ProbabilisticAPF
+from papf.tracking import RangeBearingSensor, make_tracker
+
+# track management that does not restart good tracks and keeps every track associable
+# (issue 12's direction; not yet the default): association of every track, misses counted
+# in view only; confirmed tracks first; the clutter likelihood test; no NIS restarts (a
+# diverged track loses its detections, is deleted after its misses, and its obstacle is
+# found again from several detections, 4 of 6)
+MANAGED = dict(in_view_only=False, confirmed_first=True, clutter_test=True, divergence="off", confirm=(4, 6))
+
+
+def accuracy(seeds, *, tracker="ekf", start="prior", scenario="paper-case2", max_steps=None, **tracker_params):
+    sensor = RangeBearingSensor()
+    sc = get_scenario(scenario)
+    n = len(sc.obstacles)
+    sq = [[] for _ in range(n)]
+    covered = np.zeros(n)
+    in_view = np.zeros(n)
+    nees_runs = []
+    false_tracks = breaks = resets = 0
+    for seed in seeds:
+        ep = run_episode(sc, ProbabilisticAPF(), seed=seed, tracker=make_tracker(tracker, start=start, **tracker_params),
+                         sensor=sensor, max_steps=max_steps)
+        s = ep.steps
+        false_tracks += ep.summary["false_tracks"]
+        breaks += ep.summary["track_breaks"]
+        resets += ep.summary["reset_tracks"]
+        err, cov = metrics.position_errors(s, n)
+        truth = np.stack([s[[f"truth_x_{i + 1}" for i in range(n)]].to_numpy(), s[[f"truth_y_{i + 1}" for i in range(n)]].to_numpy()], -1)
+        dist = np.hypot(truth[..., 0] - s["x"].to_numpy()[:, None], truth[..., 1] - s["y"].to_numpy()[:, None])
+        view = dist <= sensor.max_range
+        e2 = np.sum(err**2, -1)
+        for i in range(n):
+            v = view[:, i]
+            in_view[i] += v.sum()
+            good = v & np.isfinite(e2[:, i]) & (np.sqrt(np.where(np.isfinite(e2[:, i]), e2[:, i], np.inf)) < metrics.OSPA_CUTOFF)
+            covered[i] += good.sum()
+            sq[i].extend(e2[good, i])
+        nees_runs.append(metrics.nees(err, cov))
+    rows = min(len(v) for v in nees_runs)
+    stack = np.stack([v[:rows] for v in nees_runs])  # (runs, steps, n)
+    anees = np.nanmean(stack, axis=0)
+    counts = np.sum(np.isfinite(stack), axis=0)
+    lo = chi2.ppf(0.025, 2 * counts) / np.maximum(counts, 1)
+    hi = chi2.ppf(0.975, 2 * counts) / np.maximum(counts, 1)
+    band = [float(np.mean((anees[1:, i] >= lo[1:, i]) & (anees[1:, i] <= hi[1:, i]))) for i in range(n)]
+    return {"rmse_m": [float(np.sqrt(np.mean(v))) if v else float("nan") for v in sq],
+            "coverage": list(covered / np.maximum(in_view, 1)), "anees_band": band,
+            "false_tracks": false_tracks, "track_breaks": breaks, "reset_tracks": resets, "runs": len(list(seeds))}
+
+
+def report(label, result) -> str:
+    fmt = lambda values, f: "/".join(f.format(v) for v in values)  # noqa: E731
+    return (f"{label:<36s} rmse {fmt(result['rmse_m'], '{:.3f}')} m  coverage {fmt(result['coverage'], '{:.4f}')}  "
+            f"ANEES in band {fmt(result['anees_band'], '{:.2f}')}  false {result['false_tracks']}  "
+            f"breaks {result['track_breaks']}  restarts {result['reset_tracks']}  ({result['runs']} runs)")
