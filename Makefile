@@ -31,9 +31,11 @@ test-fast: $(STAMP)
 	$(BIN)/python -m pytest -q -n 2 -m "not statistical"
 
 bench: $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[test,cluster,peer]'
 	$(BIN)/python benchmarks/collision_probability.py
 	$(BIN)/python benchmarks/tracker_steps.py
 	$(BIN)/python benchmarks/tracking_accuracy.py
+	$(BIN)/python benchmarks/stone_soup_peer.py
 	$(BIN)/python benchmarks/planner_steps.py
 	$(BIN)/python benchmarks/grid_throughput.py
 	$(BIN)/python benchmarks/summary_speed.py
