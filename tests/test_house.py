@@ -103,6 +103,14 @@ def test_the_tables_have_the_declared_columns_in_the_declared_order():
         episode = run_episode(get_scenario("paper-case2"), ProbabilisticAPF(), seed=3, tracker=tracker, max_steps=40)
         assert list(episode.steps.columns) == schema.step_names(3)
         assert list(episode.summary) == schema.run_names()
+        kinds = {"float": (float,), "int": (int, np.integer), "bool": (bool, np.bool_), "str": (str,)}
+        for column in schema.RUN_COLUMNS:
+            value = episode.summary[column.name]
+            assert value is None or isinstance(value, kinds[column.dtype]), (column.name, value)
+            assert not (column.dtype == "int" and isinstance(value, bool)), column.name
+        for column in schema.STEP_COLUMNS:
+            name = column.name.format(i=1)
+            assert episode.steps[name].dtype.kind == {"float": "f", "int": "i"}[column.dtype], name
     oracle = run_episode(get_scenario("paper-case1"), ProbabilisticAPF(), seed=0, max_steps=5).summary
     # the oracle reports only its model; the counts take their declared absent values
     assert oracle["tracker_model"] == "prior" and oracle["dropped_measurements"] == 0
