@@ -36,6 +36,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/tracker_steps.py
 	$(BIN)/python benchmarks/tracking_accuracy.py
 	$(BIN)/python benchmarks/stone_soup_peer.py
+	$(BIN)/python benchmarks/anees_criterion.py
 	$(BIN)/python benchmarks/planner_steps.py
 	$(BIN)/python benchmarks/grid_throughput.py
 	$(BIN)/python benchmarks/summary_speed.py
