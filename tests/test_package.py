@@ -3,6 +3,7 @@ environment outside the repository, holds one import name and runs a shipped gri
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -18,7 +19,13 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("wheel")
-    build = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet", "-w", str(out), str(ROOT)],
+    # built from a copy of the sources: an in-tree build/ directory left by an earlier build
+    # would put files into the wheel that the repository no longer has
+    source = tmp_path_factory.mktemp("source") / "papf"
+    shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(".venv", ".git", "build", "dist", "*.egg-info",
+                                                                "__pycache__", ".pytest_cache", ".hypothesis",
+                                                                "results", "*.nbi", "*.nbc"))
+    build = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet", "-w", str(out), str(source)],
                            capture_output=True, text=True)
     assert build.returncode == 0, build.stderr
     (path,) = out.glob("papf-*.whl")
