@@ -53,8 +53,12 @@ class Registry(Mapping):
             raise ValueError(f"{self.kind} {name!r}: {err}") from None
 
     def parameters(self, name: str) -> dict[str, inspect.Parameter]:
-        """The keyword parameters ``build(name, ...)`` accepts, from the factory's signature
-        (a partial's own keywords keep their value as the default): any callable, not only
-        dataclasses."""
-        return {p.name: p for p in inspect.signature(self.lookup(name)).parameters.values()
-                if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+        """The keyword parameters ``build(name, ...)`` accepts (:func:`keyword_parameters`)."""
+        return keyword_parameters(self.lookup(name))
+
+
+def keyword_parameters(factory) -> dict[str, inspect.Parameter]:
+    """The keyword parameters of a stage factory, from its signature (a partial's own
+    keywords keep their value as the default): any callable, not only a dataclass."""
+    return {p.name: p for p in inspect.signature(factory).parameters.values()
+            if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}

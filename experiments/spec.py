@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import inspect
 import itertools
 import json
 import math
@@ -26,6 +25,7 @@ from importlib import resources
 from importlib.resources.abc import Traversable
 from pathlib import Path
 
+from papf.core.registry import keyword_parameters
 from papf.core.tracker import traits as tracker_traits
 from papf.experiments.columns import column_kinds, run_columns, stage_params
 from papf.pipeline.scenarios import get_scenario
@@ -209,10 +209,9 @@ def _flatten(base: dict) -> dict:
 
 
 def _valid_fields(factory) -> list[str]:
-    """The keyword parameters of a stage factory (a class, partial or function), from its
-    signature: a stage need not be a dataclass."""
-    return [p.name for p in inspect.signature(factory).parameters.values()
-            if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
+    """The keyword parameters of a stage factory (a class, partial or function): a stage
+    need not be a dataclass."""
+    return list(keyword_parameters(factory))
 
 
 @lru_cache(maxsize=None)
@@ -442,8 +441,7 @@ def _factory_defaults(registry, name: str) -> tuple[tuple[str, object], ...]:
     target = getattr(factory, "func", factory)
     if not dataclasses.is_dataclass(target):  # any callable: the defaults of its signature
         return tuple(sorted((p.name, None if p.default is p.empty else p.default)
-                            for p in inspect.signature(factory).parameters.values()
-                            if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and p.name != "name"))
+                            for p in keyword_parameters(factory).values() if p.name != "name"))
     defaults = {}
     for f in fields(target):
         if not f.init or f.name == "name":

@@ -113,12 +113,12 @@ OSPA_CUTOFF = 5.0
 OSPA_ORDER = 2
 
 
-def _assignment_costs(truth: np.ndarray, means: np.ndarray, c: float, p: int):
+def _assignment_cost(truth: np.ndarray, means: np.ndarray, c: float, p: int) -> float:
     """The least total min(d, c)^p over assignments of the smaller set into the larger."""
     d = np.hypot(truth[:, None, 0] - means[None, :, 0], truth[:, None, 1] - means[None, :, 1])
     cost = np.minimum(d, c) ** p
     rows, cols = linear_sum_assignment(cost)
-    return float(cost[rows, cols].sum()), d[rows, cols], rows, cols
+    return float(cost[rows, cols].sum())
 
 
 def ospa(truth: np.ndarray, means: np.ndarray, c: float = OSPA_CUTOFF, p: int = OSPA_ORDER) -> float:
@@ -130,7 +130,7 @@ def ospa(truth: np.ndarray, means: np.ndarray, c: float = OSPA_CUTOFF, p: int = 
         return 0.0
     if n == 0 or m == 0:
         return float(c)
-    total, _, _, _ = _assignment_costs(truth, means, c, p)
+    total = _assignment_cost(truth, means, c, p)
     return float(((total + c**p * abs(n - m)) / max(n, m)) ** (1.0 / p))
 
 
@@ -141,7 +141,7 @@ def gospa(truth: np.ndarray, means: np.ndarray, c: float = OSPA_CUTOFF, p: int =
     n, m = len(truth), len(means)
     if n == 0 or m == 0:
         return float((c**p / 2 * (n + m)) ** (1.0 / p))
-    total, _, _, _ = _assignment_costs(truth, means, c, p)
+    total = _assignment_cost(truth, means, c, p)
     return float((total + c**p / 2 * abs(n - m)) ** (1.0 / p))
 
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from papf.pipeline.scenarios import ObstaclePrior, Scenario
-from papf.tracking import KalmanTracker, RangeBearingSensor
+from papf.tracking import KalmanTracker
 from papf.tracking.measurements import range_bearing
 from papf.tracking.sensors import Scan
 from tracking_accuracy import MANAGED, accuracy

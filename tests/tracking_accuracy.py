@@ -26,7 +26,7 @@ def accuracy(seeds, *, tracker="ekf", start="prior", scenario="paper-case2", max
     sensor = RangeBearingSensor()
     sc = get_scenario(scenario)
     n = len(sc.obstacles)
-    sq = [[] for _ in range(n)]
+    sums = []  # per run (one world each) and obstacle: summed squared error and count, in view
     covered = np.zeros(n)
     in_view = np.zeros(n)
     nees_runs = []
@@ -43,12 +43,13 @@ def accuracy(seeds, *, tracker="ekf", start="prior", scenario="paper-case2", max
         dist = np.hypot(truth[..., 0] - s["x"].to_numpy()[:, None], truth[..., 1] - s["y"].to_numpy()[:, None])
         view = dist <= sensor.max_range
         e2 = np.sum(err**2, -1)
+        sums.append(np.zeros((n, 2)))
         for i in range(n):
             v = view[:, i]
             in_view[i] += v.sum()
-            good = v & np.isfinite(e2[:, i]) & (np.sqrt(np.where(np.isfinite(e2[:, i]), e2[:, i], np.inf)) < metrics.OSPA_CUTOFF)
+            good = v & (e2[:, i] < metrics.OSPA_CUTOFF**2)  # NaN (no track) compares False
             covered[i] += good.sum()
-            sq[i].extend(e2[good, i])
+            sums[-1][i] = e2[good, i].sum(), good.sum()
         nees_runs.append(metrics.nees(err, cov))
     rows = min(len(v) for v in nees_runs)
     stack = np.stack([v[:rows] for v in nees_runs])  # (runs, steps, n)
@@ -57,13 +58,19 @@ def accuracy(seeds, *, tracker="ekf", start="prior", scenario="paper-case2", max
     lo = chi2.ppf(0.025, 2 * counts) / np.maximum(counts, 1)
     hi = chi2.ppf(0.975, 2 * counts) / np.maximum(counts, 1)
     band = [float(np.mean((anees[1:, i] >= lo[1:, i]) & (anees[1:, i] <= hi[1:, i]))) for i in range(n)]
-    return {"rmse_m": [float(np.sqrt(np.mean(v))) if v else float("nan") for v in sq],
+    sums = np.stack(sums)  # (runs, n, 2)
+    # 95 % percentile bootstrap over worlds (runs), 2,000 resamples, seeded
+    weights = np.random.default_rng(0).multinomial(len(sums), np.full(len(sums), 1 / len(sums)), size=2000)
+    boot = np.sqrt(np.einsum("br,rn->bn", weights, sums[..., 0]) / np.einsum("br,rn->bn", weights, sums[..., 1]))
+    return {"rmse_m": list(np.sqrt(sums[..., 0].sum(0) / sums[..., 1].sum(0))),
+            "rmse_interval_m": [tuple(np.quantile(boot[:, i], [0.025, 0.975])) for i in range(n)],
             "coverage": list(covered / np.maximum(in_view, 1)), "anees_band": band,
             "false_tracks": false_tracks, "track_breaks": breaks, "reset_tracks": resets, "runs": len(list(seeds))}
 
 
 def report(label, result) -> str:
     fmt = lambda values, f: "/".join(f.format(v) for v in values)  # noqa: E731
-    return (f"{label:<36s} rmse {fmt(result['rmse_m'], '{:.3f}')} m  coverage {fmt(result['coverage'], '{:.4f}')}  "
+    rmse = "/".join(f"{v:.3f} ({lo:.3f}-{hi:.3f})" for v, (lo, hi) in zip(result["rmse_m"], result["rmse_interval_m"]))
+    return (f"{label:<36s} rmse {rmse} m  coverage {fmt(result['coverage'], '{:.4f}')}  "
             f"ANEES in band {fmt(result['anees_band'], '{:.2f}')}  false {result['false_tracks']}  "
             f"breaks {result['track_breaks']}  restarts {result['reset_tracks']}  ({result['runs']} runs)")

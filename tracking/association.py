@@ -67,23 +67,24 @@ class GNNAssociator:
             return [], [int(i) for i in np.flatnonzero(eligible)], list(range(m))
         if detection is None or clutter is None:
             d2 = self.distances(means, covs, z, R, pose)
-            admissible = d2 <= self.gate
         else:
             d2, log_det = self.distances(means, covs, z, R, pose, with_log_det=True)
+        inside = d2 <= self.gate
+        admissible = inside
+        if detection is not None and clutter is not None:  # the likelihood test on top of the gate
             with np.errstate(divide="ignore"):
                 log_track = np.log(np.asarray(detection, float))[:, None] - 0.5 * d2 - math.log(2 * math.pi) - 0.5 * log_det[:, None]
                 log_clutter = np.log(np.asarray(clutter, float))[None, :]
-            admissible = (d2 <= self.gate) & (log_track >= log_clutter)
-        inside = d2 <= self.gate
+            admissible = inside & (log_track >= log_clutter)
         admissible = admissible & eligible[:, None]
         if first is None:
-            pairs = _assign(np.where(admissible, d2, _NO), np.ones(m, bool))
+            pairs = _assign(np.where(admissible, d2, _NO))
         else:
             first = np.asarray(first, bool)
-            pairs = _assign(np.where(admissible & first[:, None], d2, _NO), np.ones(m, bool))
+            pairs = _assign(np.where(admissible & first[:, None], d2, _NO))
             left = np.ones(m, bool)
             left[[c for _, c in pairs]] = False
-            pairs += _assign(np.where(admissible & ~first[:, None] & left[None, :], d2, _NO), left)
+            pairs += _assign(np.where(admissible & ~first[:, None] & left[None, :], d2, _NO))
         used_t = {r for r, _ in pairs}
         used_d = {c for _, c in pairs}
         missed = [i for i in range(n) if eligible[i] and i not in used_t]
@@ -94,9 +95,9 @@ class GNNAssociator:
 _NO = 1e12  # the cost of an inadmissible pair
 
 
-def _assign(cost, columns):
+def _assign(cost):
     """The admissible pairs of least total cost (``linear_sum_assignment``)."""
-    if not cost.size or not columns.any() or not (cost < _NO).any():
+    if not (cost < _NO).any():
         return []
     rows, cols = linear_sum_assignment(cost)
     return [(int(r), int(c)) for r, c in zip(rows, cols) if cost[r, c] < _NO]

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.special import ndtr
 
 from papf.core.angles import wrap_angle
 from papf.core.sensor import Sensor
@@ -49,8 +50,6 @@ class Scan:
     def view_probability(self, means, covs) -> np.ndarray:
         """The probability that each track's obstacle, N(mean, cov) (n, 2), (n, 2, 2), lies in
         the coverage, from the normal along the line of sight (range) and across it (angle)."""
-        from scipy.special import ndtr
-
         means = np.asarray(means, float).reshape(-1, 2)
         d = means - self.pose[:2]
         r = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)

@@ -115,8 +115,9 @@ class KalmanTracker(Tracker):
                 raise ValueError(f"confirm must be (M, N) with 1 <= M <= N, got {self.confirm!r}")
             self.confirmation = MOfNConfirmation(m, n)
         self.deletion = self.delete_after if hasattr(self.delete_after, "keep") else MissDeletion(self.delete_after)
+        monitor = NISDivergenceReset(self.nis_window, self.nis_reset_probability)  # checks them either way
         if self.divergence is None:
-            self._divergence = NISDivergenceReset(self.nis_window, self.nis_reset_probability)
+            self._divergence = monitor
         elif self.divergence == "off":
             self._divergence = NoDivergenceReset()
         elif hasattr(self.divergence, "diverged"):
@@ -124,8 +125,6 @@ class KalmanTracker(Tracker):
         else:
             raise ValueError(f"divergence must be None (the NIS monitor), 'off' or an object with diverged(track, nis), "
                              f"got {self.divergence!r}")
-        if self.divergence is None or self.divergence == "off":  # the NIS parameters are checked either way
-            NISDivergenceReset(self.nis_window, self.nis_reset_probability)
         self.name = self.filter
         self._tracks: list[Track] = []
 
