@@ -8,7 +8,7 @@ papf's q, ``DistanceHypothesiser`` with the Mahalanobis distance and the same 99
 this process on the same pre-made scans of the benchmark field of
 ``benchmarks/tracker_steps.py`` (3 and 30 obstacles); the figure is the time of one tracker
 step, and the ratio says how many times faster papf is (the floor the tracking issue sets
-is ten), for the default EKF and for the ``MANAGED`` settings of tests/tracking_accuracy.py. Also printed: the final position error of both, as a check that both track.
+is ten), for the default EKF and for the track management before issue 12 (``BEFORE`` in tests/tracking_accuracy.py). Also printed: the final position error of both, as a check that both track.
 
 Needs the peer extra: ``pip install 'papf[peer]'`` (``make bench`` installs it).
 Run: ``.venv/bin/python benchmarks/stone_soup_peer.py``.
@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from tracker_steps import MANAGED, field  # noqa: E402
+from tracker_steps import BEFORE, field  # noqa: E402
 
 from papf.tracking import RangeBearingSensor, make_tracker  # noqa: E402
 
@@ -97,7 +97,7 @@ def main(steps=150):
     for n in (3, 30):
         scenario, truth, poses, made = scans(n, steps)
         ours = {}
-        for label, params in (("default", {}), ("managed", MANAGED)):
+        for label, params in (("before", BEFORE), ("default", {})):
             papf = make_tracker("ekf", **params)
             papf.reset(scenario, np.random.default_rng(0))
             papf.update(0.0, poses[0], made[0])

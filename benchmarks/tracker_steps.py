@@ -20,7 +20,7 @@ from papf.planning.planners import ProbabilisticAPF
 from papf.tracking import RangeBearingSensor, make_tracker
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from tracking_accuracy import MANAGED  # noqa: E402
+from tracking_accuracy import BEFORE  # noqa: E402
 
 
 def field(n, rng):
@@ -51,11 +51,11 @@ def main():
     for name in ("ekf", "ukf"):
         for n in (3, 30):
             print(f"  {name:<4s} {n:>3d} obstacles  {step_time(name, n) * 1e3:8.2f} ms per step")
-    print("the EKF with the track management of tests/tracking_accuracy.py (MANAGED), beside the default")
+    print("the default EKF beside the track management before issue 12 (BEFORE in tests/tracking_accuracy.py, today's code path before)")
     for n in (3, 30):
-        default, managed = step_time("ekf", n), step_time("ekf", n, **MANAGED)
-        print(f"  ekf  {n:>3d} obstacles  default {default * 1e3:6.2f} ms, managed {managed * 1e3:6.2f} ms "
-              f"per step (managed/default {managed / default:.2f})")
+        before, default = step_time("ekf", n, **BEFORE), step_time("ekf", n)
+        print(f"  ekf  {n:>3d} obstacles  before {before * 1e3:6.2f} ms, default {default * 1e3:6.2f} ms "
+              f"per step (default/before {default / before:.2f})")
     scenario = get_scenario("paper-case2")
     best = float("inf")
     for _ in range(3):

@@ -1,5 +1,5 @@
-"""Tracking accuracy on case 2 (PAPF path, default sensor): the default EKF beside the EKF
-with the track management of ``MANAGED`` (tests/tracking_accuracy.py), per obstacle
+"""Tracking accuracy on case 2 (PAPF path, default sensor): the default EKF beside the
+track management before issue 12 (``BEFORE``, tests/tracking_accuracy.py), per obstacle
 O1/O2/O3: position RMSE while in view, coverage in view (a confirmed track within 5 m),
 the share of steps after the first scan whose ANEES over the runs lies in its two-sided
 95 % band, confirmed clutter tracks, track breaks and NIS restarts, on two disjoint seed
@@ -17,19 +17,19 @@ import warnings
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from tracking_accuracy import MANAGED, accuracy, report  # noqa: E402
+from tracking_accuracy import BEFORE, accuracy, report  # noqa: E402
 
 
 def main():
     warnings.simplefilter("ignore", RuntimeWarning)  # ANEES of steps no run has an estimate at
     for seeds in (range(0, 30), range(30, 60)):
         for start in ("prior", "measurement"):
-            for label, params in (("default", {}), ("managed", MANAGED)):
+            for label, params in (("before", BEFORE), ("default", {})):
                 result = accuracy(seeds, start=start, **params)
                 print(report(f"seeds {seeds.start}-{seeds.stop - 1} {start:<11s} {label}", result), flush=True)
     # the UKF beside the EKF, on the same scans
     for tracker in ("ekf", "ukf"):
-        print(report(f"seeds 0-29 prior       managed {tracker}", accuracy(range(30), tracker=tracker, **MANAGED)), flush=True)
+        print(report(f"seeds 0-29 prior       default {tracker}", accuracy(range(30), tracker=tracker)), flush=True)
 
 
 if __name__ == "__main__":

@@ -166,14 +166,13 @@ class _AlwaysDiverged:
 def test_track_management_parts_are_swapped_by_a_parameter():
     scenario = get_scenario("paper-case2")
     counts = {}
-    for label, divergence in (("default", None), ("off", "off"), ("always", _AlwaysDiverged())):
+    for label, divergence in (("nis", "nis"), ("off", "off"), ("always", _AlwaysDiverged())):
         tracker = make_tracker("ekf", divergence=divergence)
         summary = run_episode(scenario, ProbabilisticAPF(), seed=1, tracker=tracker, max_steps=60).summary
         counts[label] = summary["reset_tracks"]
-        if divergence is not None:
-            assert tracker.params()["divergence"] == divergence
+        assert tracker.params()["divergence"] == divergence
     assert counts["off"] == 0 and counts["always"] > 100  # every update restarts its track
-    assert "divergence" not in make_tracker("ekf").params()  # recorded only when swapped
+    assert make_tracker("ekf").params()["divergence"] == "off"  # the default since issue 12
     with pytest.raises(ValueError, match="divergence must be"):
         make_tracker("ekf", divergence="sometimes")
     class FirstHit:  # confirm a tentative track at its first hit; never delete a confirmed one
@@ -191,11 +190,12 @@ def test_track_management_parts_are_swapped_by_a_parameter():
     assert len(measuring.estimates()) == 0 and type(measuring.initiator).__name__ == "MeasurementInitiator"
 
 
-# --- the shipped grids' tables are what they were before the restructuring -------------
+# --- the shipped grids' tables are what they were when recorded ---------------------------
 
 RECORDED = ROOT / "tests" / "data" / "shipped_rows.json"
-# runs-table columns declared after the recording: new tracking metrics
-ADDED_SINCE_RECORDING = ("ospa_m", "gospa_m", "track_breaks", "false_tracks")
+# runs-table columns declared after the recording (none since the Kalman rows were re-recorded
+# for issue 12's track management defaults; the oracle rows are those of 2d711a3)
+ADDED_SINCE_RECORDING: tuple[str, ...] = ()
 
 
 def canonical(value) -> str:
@@ -214,7 +214,7 @@ def recorded_rows() -> dict:
     return json.loads(RECORDED.read_text())
 
 
-def test_runs_of_every_shipped_grid_reproduce_the_rows_recorded_before_the_restructuring():
+def test_runs_of_every_shipped_grid_reproduce_their_recorded_rows():
     from papf.experiments.runner import RunTask, run_one
     from papf.experiments.spec import load_spec
 

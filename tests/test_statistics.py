@@ -176,7 +176,8 @@ def test_rows_record_the_parameters_that_ran(tmp_path):
     assert papf["planner.eta"].isna().all()
     oracle, ekf = runs[runs["tracker.name"] == "oracle"], runs[runs["tracker.name"] == "ekf"]
     assert oracle["sensor.sigma_range"].isna().all() and (ekf["sensor.sigma_range"] == 0.3).all()
-    assert (ekf["sensor.max_range"] == 30.0).all() and (ekf["tracker.confirm"] == "[3, 5]").all()
+    assert (ekf["sensor.max_range"] == 30.0).all() and (ekf["tracker.confirm"] == "[4, 6]").all()
+    assert (ekf["tracker.divergence"] == "off").all() and ekf["tracker.clutter_test"].astype(bool).all()
     assert (ekf["tracker.model"] == "auto").all() and (runs["run.max_steps"] == 30).all()
     assert (runs["run.dt"] == 0.1).all()
     # only the PAPF with the oracle drives a path that cannot depend on the world (the

@@ -1,6 +1,6 @@
-"""Track management that does not hurt good tracks (issue 12's direction, the ``MANAGED``
-settings of tests/tracking_accuracy.py): every track stays associable, no NIS restarts,
-confirmed tracks first, the clutter likelihood test."""
+"""Track management that does not hurt good tracks (the defaults since issue 12; ``BEFORE``
+in tests/tracking_accuracy.py is the rule before): every track stays associable, no NIS
+restarts, confirmed tracks first, the clutter likelihood test."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from papf.pipeline.scenarios import ObstaclePrior, Scenario
 from papf.tracking import KalmanTracker
 from papf.tracking.measurements import range_bearing
 from papf.tracking.sensors import Scan
-from tracking_accuracy import MANAGED, accuracy
+from tracking_accuracy import BEFORE, accuracy
 
 R = np.diag([0.25, math.radians(2.0) ** 2])
 
@@ -32,7 +32,7 @@ def test_a_track_whose_own_covariance_puts_its_margin_outside_the_coverage_stays
     scenario = Scenario("frozen", (0.0, 0.0), (30.0, 0.0), (ObstaclePrior(prior, ((9.0, 0.0), (0.0, 9.0)), truth=truth),))
     pose = np.array([0.0, 0.0, 0.0])
     final = {}
-    for label, params in (("in view only", {}), ("every track", MANAGED)):
+    for label, params in (("in view only", {"in_view_only": True}), ("every track", {})):
         tracker = KalmanTracker(**params)
         tracker.reset(scenario, np.random.default_rng(0))
         for k in range(20):
@@ -45,7 +45,7 @@ def test_a_track_whose_own_covariance_puts_its_margin_outside_the_coverage_stays
 def test_misses_are_counted_only_in_view_even_when_every_track_is_associated():
     # an obstacle far beyond the range: associable, but never missed, so never deleted
     scenario = Scenario("far", (0.0, 0.0), (30.0, 0.0), (ObstaclePrior((60.0, 0.0), ((1.0, 0.0), (0.0, 1.0))),))
-    tracker = KalmanTracker(**MANAGED)
+    tracker = KalmanTracker()
     tracker.reset(scenario, np.random.default_rng(0))
     pose = np.array([0.0, 0.0, 0.0])
     for k in range(30):
@@ -61,7 +61,7 @@ def test_the_clutter_test_keeps_a_prior_out_of_view_from_taking_clutter():
     clutter = Scan(0.0, np.array([[29.5, 0.0]]), R, pose, np.array([-1]), 30.0, 2 * math.pi, 0.95, 0.5)
     moved = {}
     for test in (False, True):
-        tracker = KalmanTracker(in_view_only=False, clutter_test=test)
+        tracker = KalmanTracker(clutter_test=test)
         tracker.reset(scenario, np.random.default_rng(0))
         est = tracker.update(0.0, pose, clutter)
         moved[test] = float(np.hypot(*(est.means[0] - (36.0, 0.0))))
@@ -72,11 +72,11 @@ def test_the_clutter_test_keeps_a_prior_out_of_view_from_taking_clutter():
 @pytest.mark.parametrize("start", ["prior", "measurement"])
 def test_managed_tracking_is_accurate_on_thirty_seeds_of_case_2(start):
     warnings.simplefilter("ignore", RuntimeWarning)
-    managed = accuracy(range(30), start=start, **MANAGED)
+    managed = accuracy(range(30), start=start)
     assert max(managed["rmse_m"]) <= 0.12
     assert min(managed["coverage"]) >= 0.99
     assert managed["false_tracks"] <= 1 and managed["reset_tracks"] == 0
-    if start == "prior":  # today's default, on the same seeds: O3's prior is kept too long
-        default = accuracy(range(30), start=start)
+    if start == "prior":  # the rule before, on the same seeds: O3's prior is kept too long
+        default = accuracy(range(30), start=start, **BEFORE)
         assert managed["rmse_m"][2] < 0.5 * default["rmse_m"][2]
         assert default["reset_tracks"] > 0

@@ -182,7 +182,7 @@ def test_tracks_from_measurements_are_confirmed_m_of_n():
     for k in range(4):
         est = tracker.update(0.1 * k, POSE, scan_of(z))
         statuses.append(est.confirmed.tolist())
-    assert statuses[0] == [False] and statuses[2] == [True]  # 3 of 5
+    assert statuses[0] == [False] and statuses[2] == [False] and statuses[3] == [True]  # 4 of 6
 
 
 def test_a_clutter_track_dies_and_an_unseen_static_obstacle_is_kept():

@@ -14,12 +14,10 @@ from papf.pipeline.scenarios import get_scenario
 from papf.planning.planners import ProbabilisticAPF
 from papf.tracking import RangeBearingSensor, make_tracker
 
-# track management that does not restart good tracks and keeps every track associable
-# (issue 12's direction; not yet the default): association of every track, misses counted
-# in view only; confirmed tracks first; the clutter likelihood test; no NIS restarts (a
-# diverged track loses its detections, is deleted after its misses, and its obstacle is
-# found again from several detections, 4 of 6)
-MANAGED = dict(in_view_only=False, confirmed_first=True, clutter_test=True, divergence="off", confirm=(4, 6))
+# the track management before issue 12 (today's code path in the benchmarks, beside the
+# default): association only while surely in view, no priority for confirmed tracks, no
+# clutter test, the NIS monitor restarting tracks from their latest detection, 3 of 5
+BEFORE = dict(in_view_only=True, confirmed_first=False, clutter_test=False, divergence="nis", confirm=(3, 5))
 
 
 def accuracy(seeds, *, tracker="ekf", start="prior", scenario="paper-case2", max_steps=None, **tracker_params):
@@ -65,7 +63,8 @@ def accuracy(seeds, *, tracker="ekf", start="prior", scenario="paper-case2", max
     return {"rmse_m": list(np.sqrt(sums[..., 0].sum(0) / sums[..., 1].sum(0))),
             "rmse_interval_m": [tuple(np.quantile(boot[:, i], [0.025, 0.975])) for i in range(n)],
             "coverage": list(covered / np.maximum(in_view, 1)), "anees_band": band,
-            "false_tracks": false_tracks, "track_breaks": breaks, "reset_tracks": resets, "runs": len(list(seeds))}
+            "false_tracks": false_tracks, "track_breaks": breaks, "reset_tracks": resets, "runs": len(list(seeds)),
+            "run_sums": sums}
 
 
 def report(label, result) -> str:

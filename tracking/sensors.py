@@ -41,10 +41,10 @@ class Scan:
     detection_probability: float = 1.0
     clutter_rate: float = 0.0
 
-    def clutter_density(self) -> np.ndarray:
-        """The clutter's density at each detection in measurement space (r, b) [1/(m rad)]:
-        uniform over the area in view, λ 2r / (R_max² FOV)."""
-        r = np.asarray(self.z, float).reshape(-1, 2)[:, 0]
+    def clutter_density(self, ranges=None) -> np.ndarray:
+        """The clutter's density in measurement space (r, b) [1/(m rad)] at each detection, or
+        at ``ranges``: uniform over the area in view, λ 2r / (R_max² FOV)."""
+        r = np.asarray(self.z, float).reshape(-1, 2)[:, 0] if ranges is None else np.asarray(ranges, float)
         return self.clutter_rate * 2.0 * r / (self.max_range**2 * self.field_of_view)
 
     def view_probability(self, means, covs) -> np.ndarray:

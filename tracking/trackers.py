@@ -45,26 +45,31 @@ class KalmanTracker(Tracker):
         (as from a map or AIS); "measurement" starts tentative tracks from detections only,
         with P0 = J R Jᵀ. Detections no track takes always start tentative tracks.
     confirm : (M, N), a tentative track is confirmed after M hits in its first N scans, and
-        deleted when it can no longer reach M
+        deleted when it can no longer reach M (4 of 6: a clutter pair rarely persists)
     delete_after : a confirmed track is deleted after this many consecutive misses, counted
         only while its predicted position was inside the sensor's range and field of view
         (a static obstacle behind the vehicle is not forgotten)
-    nis_window, nis_reset_probability : divergence monitoring. GNN's hard decisions
-        occasionally update a track with clutter; a static track's covariance is then too
-        small to recover. When the mean NIS of a track's last ``nis_window`` updates
-        exceeds the ``nis_reset_probability`` quantile of χ²(2W)/W, the track is restarted
-        from its latest detection (P0 = J R Jᵀ), keeping its id. Counted in
-        ``reset_tracks``.
-    divergence : the divergence part: None (the NIS monitor above), "off", or any object
-        with ``diverged(track, nis) -> bool``
-
-    in_view_only : associate a track only while it is surely in view (the default; its
-        misses are counted only then either way)
+    divergence : what becomes of a track whose innovations stop fitting. "off" (the
+        default): nothing special; a diverged track no longer gates its obstacle's
+        detections, is deleted after ``delete_after`` misses in view, and the obstacle is
+        found again from several detections (``confirm``), never from one. "nis": the NIS
+        monitor, which restarts a track from its latest detection (P0 = J R Jᵀ, keeping its
+        id) when the mean NIS of its last ``nis_window`` updates exceeds the
+        ``nis_reset_probability`` quantile of χ²(2W)/W (counted in ``reset_tracks``); with
+        ~1,500 updates a run its false-alarm rate restarts healthy tracks, from the outlier
+        that raised the alarm. Or any object with ``diverged(track, nis) -> bool``.
+    nis_window, nis_reset_probability : the NIS monitor's settings
+    in_view_only : associate a track only while it is surely in view (its misses are counted
+        only then either way). Off by default: every track takes the detections that gate with
+        it, so a track whose own covariance puts its 3σ margin past the range stays associable
     confirmed_first : assign the detections to confirmed tracks first, tentative tracks
-        sharing what they leave
+        sharing what they leave (on by default: a tentative track started from an outlier of
+        a confirmed one must not take that track's later detections, its broad P0 making it
+        look closer)
     clutter_test : admit a (track, detection) pair only when the detection is likelier from
         the track (P_d times the chance the obstacle is in view, times N(y; 0, S)) than from
-        clutter (the scan's clutter density)
+        clutter (the scan's clutter density); on by default: a broad prior at the edge of
+        coverage takes no clutter while its obstacle is away
 
     ``start``, ``confirm`` and ``delete_after`` may likewise be a part: an object with
     ``initial_tracks(scenario, model)`` (an initiator), ``keep(track)`` (a confirmation,
@@ -79,14 +84,14 @@ class KalmanTracker(Tracker):
     model: object = "auto"
     associator: GNNAssociator = field(default_factory=GNNAssociator)
     start: str = "prior"
-    confirm: tuple[int, int] = (3, 5)
+    confirm: tuple[int, int] = (4, 6)
     delete_after: int = 6
     nis_window: int = 5
     nis_reset_probability: float = 0.999
-    divergence: object = None
-    in_view_only: bool = True
-    confirmed_first: bool = False
-    clutter_test: bool = False
+    divergence: object = "off"
+    in_view_only: bool = False
+    confirmed_first: bool = True
+    clutter_test: bool = True
 
     def __post_init__(self):
         self.follows_scenario = isinstance(self.model, str) and self.model == "auto"
@@ -116,14 +121,14 @@ class KalmanTracker(Tracker):
             self.confirmation = MOfNConfirmation(m, n)
         self.deletion = self.delete_after if hasattr(self.delete_after, "keep") else MissDeletion(self.delete_after)
         monitor = NISDivergenceReset(self.nis_window, self.nis_reset_probability)  # checks them either way
-        if self.divergence is None:
+        if isinstance(self.divergence, str) and self.divergence == "nis":
             self._divergence = monitor
-        elif self.divergence == "off":
+        elif isinstance(self.divergence, str) and self.divergence == "off":
             self._divergence = NoDivergenceReset()
         elif hasattr(self.divergence, "diverged"):
             self._divergence = self.divergence
         else:
-            raise ValueError(f"divergence must be None (the NIS monitor), 'off' or an object with diverged(track, nis), "
+            raise ValueError(f"divergence must be 'off', 'nis' (the NIS monitor) or an object with diverged(track, nis), "
                              f"got {self.divergence!r}")
         self.name = self.filter
         self._tracks: list[Track] = []
@@ -136,12 +141,9 @@ class KalmanTracker(Tracker):
         scenario, and the model a run used is its ``tracker_model``)."""
         params = {"filter": self.filter, "model": self._model_label, "associator": self.associator,
                   "start": self.start, "confirm": self.confirm, "delete_after": self.delete_after,
-                  "nis_window": self.nis_window, "nis_reset_probability": self.nis_reset_probability}
-        # the parameters added since the shipped grids were recorded, only when not the default
-        for key, default in (("divergence", None), ("in_view_only", True), ("confirmed_first", False),
-                             ("clutter_test", False)):
-            if getattr(self, key) != default:
-                params[key] = getattr(self, key)
+                  "divergence": self.divergence, "nis_window": self.nis_window,
+                  "nis_reset_probability": self.nis_reset_probability, "in_view_only": self.in_view_only,
+                  "confirmed_first": self.confirmed_first, "clutter_test": self.clutter_test}
         return params
 
     @property
@@ -192,10 +194,10 @@ class KalmanTracker(Tracker):
         # A track's misses are counted only when its obstacle is surely in view: the predicted
         # mean inside the coverage by three standard deviations of its major axis (capped at
         # 15 % of the range), so that an obstacle behind the vehicle or beyond its range is
-        # not forgotten. With in_view_only (the default) a track is also associated only then:
-        # a broad prior waiting at the edge of coverage would otherwise gather clutter. Without
-        # it, every track takes the detections that gate with it, in view or not, so that a
-        # track whose own covariance puts its margin outside the coverage stays associable.
+        # not forgotten. Every track takes the detections that gate with it, in view or not,
+        # so that a track whose own covariance puts its margin outside the coverage stays
+        # associable (with in_view_only, the rule before issue 12, a track is associated only
+        # when surely in view).
         margins = np.minimum(3.0 * np.sqrt(np.linalg.eigvalsh(covs)[:, -1]), 0.15 * scan.max_range) if len(covs) else np.zeros(0)
         in_view = scan.in_view(means, margins) if len(means) else np.zeros(0, bool)
         eligible = in_view if self.in_view_only else None
@@ -209,7 +211,7 @@ class KalmanTracker(Tracker):
         detection = clutter = None
         if self.clutter_test and len(means):
             detection = scan.detection_probability * scan.view_probability(means, covs)
-            clutter = scan.clutter_density()[valid]
+            clutter = scan.clutter_density(z[:, 0])
         pairs, missed, unused = self.associator.associate(means, covs, z, scan.R, pose, eligible=eligible,
                                                           first=first, detection=detection, clutter=clutter)
         if not self.in_view_only:
