@@ -3,10 +3,10 @@ track management before issue 12 (``BEFORE``, tests/tracking_accuracy.py), per o
 O1/O2/O3: position RMSE while in view, coverage in view (a confirmed track within 5 m),
 the share of steps after the first scan whose ANEES over the runs lies in its two-sided
 95 % band, confirmed clutter tracks, track breaks and NIS restarts, on two disjoint seed
-sets, with tracks started from the prior map and from measurements; and the UKF beside
-the EKF.
+sets, with tracks started from the prior map and from measurements (and, with the prior,
+the default with ``negative_information``); and the UKF beside the EKF.
 
-Run: ``.venv/bin/python benchmarks/tracking_accuracy.py`` (about 5 minutes). Prints the
+Run: ``.venv/bin/python benchmarks/tracking_accuracy.py`` (about 6 minutes). Prints the
 figures the README quotes.
 """
 
@@ -24,7 +24,10 @@ def main():
     warnings.simplefilter("ignore", RuntimeWarning)  # ANEES of steps no run has an estimate at
     for seeds in (range(0, 30), range(30, 60)):
         for start in ("prior", "measurement"):
-            for label, params in (("before", BEFORE), ("default", {})):
+            settings = [("before", BEFORE), ("default", {})]
+            if start == "prior":  # a prior waiting at the edge of the range is where the misses speak
+                settings.append(("negative info", {"negative_information": True}))
+            for label, params in settings:
                 result = accuracy(seeds, start=start, **params)
                 print(report(f"seeds {seeds.start}-{seeds.stop - 1} {start:<11s} {label}", result), flush=True)
     # the UKF beside the EKF, on the same scans

@@ -76,7 +76,42 @@ def test_managed_tracking_is_accurate_on_thirty_seeds_of_case_2(start):
     assert max(managed["rmse_m"]) <= 0.12
     assert min(managed["coverage"]) >= 0.99
     assert managed["false_tracks"] <= 1 and managed["reset_tracks"] == 0
+    # ANEES in its 95 % band on at least 90 % of the steps: a perfectly consistent filter
+    # reaches 0.95 in only 77 % of 30-run sets, 0.90 in 86 % (benchmarks/anees_criterion.py)
+    assert min(managed["anees_band"]) >= 0.90
     if start == "prior":  # the rule before, on the same seeds: O3's prior is kept too long
         default = accuracy(range(30), start=start, **BEFORE)
         assert managed["rmse_m"][2] < 0.5 * default["rmse_m"][2]
         assert default["reset_tracks"] > 0
+
+
+def test_negative_information_keeps_a_prior_whose_obstacle_is_just_beyond_the_range_from_taking_clutter():
+    # a broad prior 28 m away (likely in view, by its own covariance) whose obstacle is at
+    # 33 m, beyond the 30 m range: twenty scans see nothing near it, then clutter appears
+    # inside its gate, at 29 m
+    scenario = Scenario("beyond", (0.0, 0.0), (30.0, 0.0),
+                        (ObstaclePrior((28.0, 0.0), ((4.0, 0.0), (0.0, 4.0)), truth=(33.0, 0.0)),))
+    pose = np.array([0.0, 0.0, 0.0])
+    moved = {}
+    for negative in (False, True):
+        tracker = KalmanTracker(negative_information=negative)
+        tracker.reset(scenario, np.random.default_rng(0))
+        for k in range(20):
+            tracker.update(0.1 * k, pose, _scan(np.zeros((0, 2)), pose, 0.1 * k))
+        clutter = Scan(2.0, np.array([[29.0, 0.03]]), R, pose, np.array([-1]), 30.0, 2 * math.pi, 0.95, 0.5)
+        est = tracker.update(2.0, pose, clutter)
+        moved[negative] = float(np.hypot(*(est.means[0] - (28.0, 0.0))))
+    assert moved[False] > 0.5  # taken: the prior believes its obstacle in view
+    assert moved[True] == pytest.approx(0.0, abs=1e-9)  # twenty misses say it is not
+    with pytest.raises(ValueError, match="needs clutter_test"):
+        KalmanTracker(negative_information=True, clutter_test=False)
+
+
+def test_the_chance_of_being_inside_after_misses_is_the_weighted_normal_mass():
+    from papf.tracking.negative_information import inside_after_misses
+
+    rng = np.random.default_rng(0)
+    s = rng.standard_normal(1_000_000)
+    for edge, misses, pd in ((0.5, [0.3], 0.95), (1.0, [0.5, 0.8, -0.3], 0.9), (2.0, [], 0.95)):
+        w = np.prod([1 - pd * (s <= a) for a in misses], axis=0) if misses else np.ones_like(s)
+        assert inside_after_misses(edge, misses, pd) == pytest.approx(np.sum(w * (s <= edge)) / w.sum(), abs=3e-3)

@@ -61,10 +61,15 @@ class GNNAssociator:
         clutter alternative of GNN's assignment). A track whose obstacle is likely out of
         view then takes no clutter, and one in view takes its detections.
         """
+        return self.associate_gated(means, covs, z, R, pose, eligible, first, detection, clutter)[:3]
+
+    def associate_gated(self, means, covs, z, R, pose, eligible=None, first=None, detection=None, clutter=None):
+        """:meth:`associate`'s (pairs, missed_tracks, free_detections), and (n,) whether any
+        detection fell inside each track's gate."""
         n, m = len(means), len(z)
         eligible = np.ones(n, bool) if eligible is None else np.asarray(eligible, bool)
         if n == 0 or m == 0:
-            return [], [int(i) for i in np.flatnonzero(eligible)], list(range(m))
+            return [], [int(i) for i in np.flatnonzero(eligible)], list(range(m)), np.zeros(n, bool)
         if detection is None or clutter is None:
             d2 = self.distances(means, covs, z, R, pose)
         else:
@@ -89,15 +94,21 @@ class GNNAssociator:
         used_d = {c for _, c in pairs}
         missed = [i for i in range(n) if eligible[i] and i not in used_t]
         free = [j for j in range(m) if j not in used_d and not inside[:, j].any()]
-        return pairs, missed, free
+        return pairs, missed, free, inside.any(axis=1)
 
 
 _NO = 1e12  # the cost of an inadmissible pair
 
 
 def _assign(cost):
-    """The admissible pairs of least total cost (``linear_sum_assignment``)."""
-    if not (cost < _NO).any():
+    """The admissible pairs of least total cost (``linear_sum_assignment``; without
+    contention, no detection admissible for two tracks nor a track for two detections,
+    that is every admissible pair, taken directly)."""
+    ok = cost < _NO
+    if not ok.any():
         return []
+    if (ok.sum(axis=0) <= 1).all() and (ok.sum(axis=1) <= 1).all():
+        rows, cols = np.nonzero(ok)
+        return [(int(r), int(c)) for r, c in zip(rows, cols)]
     rows, cols = linear_sum_assignment(cost)
     return [(int(r), int(c)) for r, c in zip(rows, cols) if cost[r, c] < _NO]

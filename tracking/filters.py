@@ -14,6 +14,7 @@ needed; the cubature filter, which ignores ``z_mean_fn``, is not used.
 
 from __future__ import annotations
 
+import functools
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter, KalmanFilter, MerweScaledSigmaPoints, UnscentedKalmanFilter
@@ -34,9 +35,33 @@ from papf.tracking.measurements import (
 EIGENVALUE_FLOOR = 1e-9
 
 
+@functools.lru_cache(maxsize=128)
+def _cached_motion(model, dt):
+    F, Q = np.array(model.F(dt), float), np.array(model.Q(dt), float)
+    F.setflags(write=False)
+    Q.setflags(write=False)
+    return F, Q
+
+
+def motion_matrices(model, dt) -> tuple[np.ndarray, np.ndarray]:
+    """(F(dt), Q(dt)) of a motion model, read-only and shared by every track of that model
+    (built once per step length; a model that cannot be hashed builds them each time)."""
+    try:
+        return _cached_motion(model, float(dt))
+    except TypeError:
+        return model.F(dt), model.Q(dt)
+
+
 def repair_covariance(P: np.ndarray) -> tuple[np.ndarray, bool]:
     """(P', repaired): P symmetrised; if it was not symmetric (beyond round-off) or is not
     positive definite, repaired (eigenvalues floored) and reported."""
+    if P.shape == (2, 2):  # the static model's covariance, in scalar arithmetic
+        a, b, c, d = float(P[0, 0]), float(P[0, 1]), float(P[1, 0]), float(P[1, 1])
+        off = 0.5 * (b + c)
+        scale = max(abs(a), abs(off), abs(d))
+        asym = abs(b - c) > 1e-9 * scale + 1e-15
+        if a > 0 and a * d - off * off > EIGENVALUE_FLOOR * scale * scale:
+            return np.array([[a, off], [off, d]]), asym
     sym = 0.5 * (P + P.T)
     scale = float(np.abs(sym).max())
     asym = float(np.abs(P - P.T).max()) > 1e-9 * scale + 1e-15
@@ -71,7 +96,14 @@ def _wrapped_residual(a, b):
 
 
 class _ColumnStateFilter:
-    """What the EKF and KF wrappers share: a filterpy filter ``kf`` with a column state."""
+    """What the EKF and KF wrappers share: a filterpy filter ``kf`` with a column state, and
+    the motion model's F and Q built once per step length (a scan period is constant)."""
+
+    _dt = None
+
+    def _set_motion(self, dt):
+        if dt != self._dt:
+            (self.kf.F, self.kf.Q), self._dt = motion_matrices(self.model, dt), dt
 
     def _after_update(self):
         """Repair the covariance; (NIS of the update, whether it was repaired)."""
@@ -99,8 +131,7 @@ class EKFFilter(_ColumnStateFilter):
         self.kf.P = np.array(P0, float)
 
     def predict(self, dt):
-        self.kf.F = self.model.F(dt)
-        self.kf.Q = self.model.Q(dt)
+        self._set_motion(dt)
         self.kf.predict()
 
     def update(self, z, pose, R):
@@ -124,14 +155,14 @@ class UKFFilter:
         self.kf.P = np.array(P0, float)
 
     def _fx(self, x, dt):
-        return self.model.F(dt) @ x
+        return motion_matrices(self.model, dt)[0] @ x
 
     @staticmethod
     def _hx(x, pose):
         return np.array(point_range_bearing(x[0], x[1], pose))
 
     def predict(self, dt):
-        self.kf.Q = self.model.Q(dt)
+        self.kf.Q = motion_matrices(self.model, dt)[1]
         self.kf.predict(dt=dt)
         self.kf.P, _ = repair_covariance(self.kf.P)
 
@@ -163,7 +194,8 @@ class ConvertedKFFilter(_ColumnStateFilter):
         self.kf.H[0, 0] = self.kf.H[1, 1] = 1.0
 
     def predict(self, dt):
-        self.kf.predict(F=self.model.F(dt), Q=self.model.Q(dt))
+        self._set_motion(dt)
+        self.kf.predict()
 
     def update(self, z, pose, R):
         z = np.asarray(z, float).reshape(1, 2)

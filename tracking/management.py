@@ -27,6 +27,7 @@ class Track:
     history: deque = field(default_factory=deque)  # hits/misses of scans it was in view for
     misses: int = 0  # consecutive misses counted while in view
     recent_nis: deque = field(default_factory=deque)
+    edge: object = None  # its misses at the edge of the coverage (negative_information.MissHistory)
 
 
 def detection_state(model, z, R, pose):

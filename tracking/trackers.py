@@ -26,6 +26,7 @@ from papf.tracking.management import (
 )
 from papf.tracking.measurements import MIN_RANGE
 from papf.tracking.models import MODELS, ConstantVelocityModel, StaticModel
+from papf.tracking.negative_information import MissHistory
 from papf.tracking.sensors import check_update
 
 
@@ -70,6 +71,10 @@ class KalmanTracker(Tracker):
         the track (P_d times the chance the obstacle is in view, times N(y; 0, S)) than from
         clutter (the scan's clutter density); on by default: a broad prior at the edge of
         coverage takes no clutter while its obstacle is away
+    negative_information : in that test, weigh the chance that a track's obstacle is in
+        view by the scans since its last detection in which nothing came inside its gate
+        while it was not surely in view (:mod:`papf.tracking.negative_information`): a prior
+        whose obstacle is just beyond the range does not take the clutter there
 
     ``start``, ``confirm`` and ``delete_after`` may likewise be a part: an object with
     ``initial_tracks(scenario, model)`` (an initiator), ``keep(track)`` (a confirmation,
@@ -92,6 +97,7 @@ class KalmanTracker(Tracker):
     in_view_only: bool = False
     confirmed_first: bool = True
     clutter_test: bool = True
+    negative_information: bool = False
 
     def __post_init__(self):
         self.follows_scenario = isinstance(self.model, str) and self.model == "auto"
@@ -130,6 +136,8 @@ class KalmanTracker(Tracker):
         else:
             raise ValueError(f"divergence must be 'off', 'nis' (the NIS monitor) or an object with diverged(track, nis), "
                              f"got {self.divergence!r}")
+        if self.negative_information and not self.clutter_test:
+            raise ValueError("negative_information weighs the clutter test: it needs clutter_test = true")
         self.name = self.filter
         self._tracks: list[Track] = []
 
@@ -143,7 +151,8 @@ class KalmanTracker(Tracker):
                   "start": self.start, "confirm": self.confirm, "delete_after": self.delete_after,
                   "divergence": self.divergence, "nis_window": self.nis_window,
                   "nis_reset_probability": self.nis_reset_probability, "in_view_only": self.in_view_only,
-                  "confirmed_first": self.confirmed_first, "clutter_test": self.clutter_test}
+                  "confirmed_first": self.confirmed_first, "clutter_test": self.clutter_test,
+                  "negative_information": self.negative_information}
         return params
 
     @property
@@ -212,8 +221,22 @@ class KalmanTracker(Tracker):
         if self.clutter_test and len(means):
             detection = scan.detection_probability * scan.view_probability(means, covs)
             clutter = scan.clutter_density(z[:, 0])
-        pairs, missed, unused = self.associator.associate(means, covs, z, scan.R, pose, eligible=eligible,
-                                                          first=first, detection=detection, clutter=clutter)
+            if self.negative_information:
+                for ti, track in enumerate(self._tracks):
+                    if track.edge is not None:
+                        detection[ti] *= track.edge.view_factor(means[ti], covs[ti], pose, scan.max_range,
+                                                                scan.detection_probability)
+        pairs, missed, unused, gated = self.associator.associate_gated(
+            means, covs, z, scan.R, pose, eligible=eligible, first=first, detection=detection, clutter=clutter)
+        if self.negative_information:
+            paired = {ti for ti, _ in pairs}
+            for ti, track in enumerate(self._tracks):
+                if ti in paired:
+                    track.edge = None
+                elif not in_view[ti] and not gated[ti]:  # nothing came near it: a miss at the edge
+                    if track.edge is None:
+                        track.edge = MissHistory()
+                    track.edge.miss(means[ti], covs[ti], pose, scan.max_range)
         if not self.in_view_only:
             missed = [ti for ti in missed if in_view[ti]]
         for ti, di in pairs:
