@@ -92,33 +92,51 @@ def final_error(means, truth):
     return float(np.mean([np.min(np.hypot(*(means - t).T)) for t in truth])) if len(means) else float("nan")
 
 
-def main(steps=150):
-    print(f"tracker step on identical scans ({steps} scans of the benchmark field), papf EKF against Stone Soup")
+def papf_run(scenario, poses, made, params):
+    """(seconds per step, estimates at the end) of one pass of papf's EKF over the scans."""
+    papf = make_tracker("ekf", **params)
+    papf.reset(scenario, np.random.default_rng(0))
+    papf.update(0.0, poses[0], made[0])
+    start = time.perf_counter()
+    for k in range(1, len(made)):
+        estimates = papf.update(0.1 * k, poses[k], made[k])
+    return (time.perf_counter() - start) / (len(made) - 1), estimates, papf.motion_model.q
+
+
+def peer_run(scenario, made, q):
+    """(seconds per step, tracks at the end) of one pass of the Stone Soup tracker."""
+    peer = stone_soup_tracker(scenario, q=q)
+    stamps = [EPOCH + datetime.timedelta(seconds=0.1 * k) for k in range(len(made))]
+    detections = [stone_soup_detections(s, when) for s, when in zip(made, stamps)]
+    peer.detector_iter = iter(zip(stamps[1:], detections[1:]))
+    start = time.perf_counter()
+    for _ in range(1, len(made)):
+        _, tracks = next(peer)
+    return (time.perf_counter() - start) / (len(made) - 1), tracks
+
+
+def main(steps=150, repeats=5):
+    print(f"tracker step on identical scans ({steps} scans of the benchmark field), papf EKF against Stone Soup; "
+          f"the median of {repeats} passes each, taken in turn (one pass is noisy at these sub-millisecond steps)")
     for n in (3, 30):
         scenario, truth, poses, made = scans(n, steps)
-        ours = {}
-        for label, params in (("before", BEFORE), ("default", {})):
-            papf = make_tracker("ekf", **params)
-            papf.reset(scenario, np.random.default_rng(0))
-            papf.update(0.0, poses[0], made[0])
-            start = time.perf_counter()
-            for k in range(1, steps):
-                estimates = papf.update(0.1 * k, poses[k], made[k])
-            ours[label] = ((time.perf_counter() - start) / (steps - 1),
-                           final_error(estimates.means[estimates.confirmed], truth))
-        peer = stone_soup_tracker(scenario, q=papf.motion_model.q)
-        stamps = [EPOCH + datetime.timedelta(seconds=0.1 * k) for k in range(steps)]
-        detections = [stone_soup_detections(s, when) for s, when in zip(made, stamps)]
-        peer.detector_iter = iter(zip(stamps[1:], detections[1:]))
-        start = time.perf_counter()
-        for _ in range(1, steps):
-            _, tracks = next(peer)
-        theirs = (time.perf_counter() - start) / (steps - 1)
-        peer_means = [np.ravel(t.state_vector)[:2] for t in tracks]
-        for label, (step, error) in ours.items():
+        times = {"before": [], "default": [], "peer": []}
+        for _ in range(repeats):
+            for label, params in (("before", BEFORE), ("default", {})):
+                step, estimates, q = papf_run(scenario, poses, made, params)
+                times[label].append(step)
+                ours_error = final_error(estimates.means[estimates.confirmed], truth)
+                times[label + " error"] = ours_error
+            step, tracks = peer_run(scenario, made, q)
+            times["peer"].append(step)
+        theirs = float(np.median(times["peer"]))
+        peer_error = final_error([np.ravel(t.state_vector)[:2] for t in tracks], truth)
+        for label in ("before", "default"):
+            step = float(np.median(times[label]))
             print(f"  {n:>3d} obstacles  papf {label:<8s} {step * 1e3:7.2f} ms  Stone Soup {theirs * 1e3:7.2f} ms  "
-                  f"(papf {theirs / step:5.1f} times faster)  final error papf {error:.3f} m, "
-                  f"Stone Soup {final_error(peer_means, truth):.3f} m")
+                  f"(papf {theirs / step:5.1f} times faster; passes {min(times['peer']) / max(times[label]):.1f}-"
+                  f"{max(times['peer']) / min(times[label]):.1f})  final error papf {times[label + ' error']:.3f} m, "
+                  f"Stone Soup {peer_error:.3f} m")
 
 
 if __name__ == "__main__":

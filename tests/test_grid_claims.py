@@ -51,13 +51,14 @@ def test_velocity_aware_planner_enters_the_danger_zone_less_often(tmp_path):
 
 @pytest.mark.statistical
 def test_turning_limits_speed_gain_and_sensor_range(tmp_path):
-    # a small cut of experiments/grids/turning_limits.toml (case 2, 0.3 rad/s)
+    # a small cut of experiments/grids/turning_limits.toml (case 2; the oracle at 0.3 rad/s, the EKF at 1 rad/s)
     raw = tomllib.loads(DEFAULT_GRID.with_name("turning_limits.toml").read_text())
     raw["replicates"] = 20
     raw["seed"] += HELD_OUT
-    raw["axes"] = {"scenario": ["paper-case2"], "vehicle.speed": [1.0, 3.0]}
-    raw["subgrid"] = [{"axes": {"planner.eta_p": [20.0, 80.0]}},
-                      {"axes": {"tracker.name": ["ekf"], "tracker.start": ["measurement"],
+    raw["axes"] = {"scenario": ["paper-case2"]}
+    raw["subgrid"] = [{"axes": {"vehicle.speed": [1.0, 3.0], "planner.eta_p": [20.0, 80.0]}},
+                      {"axes": {"vehicle.speed": [1.0, 2.0, 3.0, 4.0], "vehicle.max_turn_rate": [1.0],
+                                "tracker.name": ["ekf"], "tracker.start": ["measurement"],
                                 "sensor.max_range": [6.0, 10.0]}}]
     spec = parse_spec(raw)
     with ProcessPoolExecutor(max_workers=2) as pool:
@@ -74,10 +75,11 @@ def test_turning_limits_speed_gain_and_sensor_range(tmp_path):
     assert zone.notna().all(), exact
     assert zone[(20.0, 3.0)] > zone[(20.0, 1.0)] and zone[(80.0, 3.0)] < zone[(20.0, 3.0)]
     # with tracks started from detections, 10 m of range rather than 6 m keeps the vehicle
-    # further from the true obstacles, on the same worlds (paired interval above zero)
+    # that turns at 1 rad/s further from the true obstacles, on the same worlds (paired
+    # interval above zero; at 0.3 rad/s the README says it does not)
     ekf = runs[runs["tracker.name"] == "ekf"]
     diff = paired_difference(ekf, 10.0, 6.0, metric="min_clearance_m", column="sensor.max_range", pool=True)
-    assert diff.loc[0, "pairs"] == 40 and diff.loc[0, "worlds"] == 20 and diff.loc[0, "cells"] == 2, diff
+    assert diff.loc[0, "pairs"] == 80 and diff.loc[0, "worlds"] == 20 and diff.loc[0, "cells"] == 4, diff
     assert diff.loc[0, "lo"] > 0, diff
 
 

@@ -207,7 +207,10 @@ class KalmanTracker(Tracker):
         # so that a track whose own covariance puts its margin outside the coverage stays
         # associable (with in_view_only, the rule before issue 12, a track is associated only
         # when surely in view).
-        margins = np.minimum(3.0 * np.sqrt(np.linalg.eigvalsh(covs)[:, -1]), 0.15 * scan.max_range) if len(covs) else np.zeros(0)
+        # the largest eigenvalue of each 2x2 position covariance, in closed form
+        half_trace = 0.5 * (covs[:, 0, 0] + covs[:, 1, 1])
+        major = half_trace + np.sqrt(np.maximum(half_trace**2 - (covs[:, 0, 0] * covs[:, 1, 1] - covs[:, 0, 1] * covs[:, 1, 0]), 0.0))
+        margins = np.minimum(3.0 * np.sqrt(major), 0.15 * scan.max_range)
         in_view = scan.in_view(means, margins) if len(means) else np.zeros(0, bool)
         eligible = in_view if self.in_view_only else None
         # (confirmed_first) confirmed tracks first: a tentative track started from an outlier of
