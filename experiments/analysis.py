@@ -336,3 +336,46 @@ def calibration_table(steps: pd.DataFrame, danger_radius: float = 5.0, bins: int
         rows.append({"bin_lo": edges[b], "bin_hi": edges[b + 1], "runs": k, "predicted": float(group["p"].mean()),
                      "observed": hits / k, "observed_lo": lo, "observed_hi": hi})
     return pd.DataFrame(rows)
+
+
+# --- difficulty: outcomes against a world descriptor ---------------------------------------
+
+DIFFICULTY = ("detour_ratio", "narrowest_gap_rs", "obstacle_density")
+
+
+def difficulty_table(runs: pd.DataFrame, descriptor: str = "detour_ratio", bins: int = 4, *,
+                     seed: int = 0) -> pd.DataFrame:
+    """Outcomes against how hard the world is: per tracker, planner and bin of a world
+    descriptor (``detour_ratio``, ``narrowest_gap_rs``, ``obstacle_density``, ...; quantile
+    bins over the worlds, each world counted once), the number of worlds and runs, the
+    success rate (reached), the mean violation depth and the mean SPL against the shortest
+    safe path (``spl_safe``), each with a 95 % bootstrap interval over worlds. Worlds whose
+    descriptor is NaN (no safe path, no gap) are left out of the bins."""
+    if descriptor not in runs.columns:
+        raise ValueError(f"unknown descriptor {descriptor!r}; the runs hold "
+                         f"{', '.join(c for c in DIFFICULTY if c in runs.columns) or 'none'}")
+    if isinstance(bins, bool) or int(bins) != bins or bins < 1:
+        raise ValueError(f"bins must be a positive integer, got {bins!r}")
+    ok = runs[(runs["status"] == "ok") & np.isfinite(_numeric(runs[descriptor]))].copy()
+    ok[descriptor] = _numeric(ok[descriptor])
+    per_world = ok.groupby("world_id")[descriptor].first()
+    columns = ["tracker.name", "planner.name", "bin", "bin_lo", "bin_hi", "descriptor_mean", "worlds", "runs"]
+    metrics = (("success", lambda g: (g["outcome"] == "reached").astype(float)),
+               ("violation_depth_m", lambda g: _numeric(g["violation_depth_m"])),
+               ("spl_safe", lambda g: _numeric(g["spl_safe"])))
+    for name, _ in metrics:
+        columns += [name, f"{name}_lo", f"{name}_hi"]
+    if per_world.nunique() < 2:
+        return pd.DataFrame(columns=columns)
+    edges = np.unique(np.quantile(per_world.to_numpy(), np.linspace(0.0, 1.0, int(bins) + 1)))
+    ok["bin"] = np.clip(np.searchsorted(edges, ok[descriptor].to_numpy(), side="right") - 1, 0, len(edges) - 2)
+    rows = []
+    for (tracker, planner, b), group in ok.groupby(["tracker.name", "planner.name", "bin"], sort=True):
+        worlds = group["world_id"].to_numpy()
+        row = {"tracker.name": tracker, "planner.name": planner, "bin": int(b), "bin_lo": float(edges[b]),
+               "bin_hi": float(edges[b + 1]), "descriptor_mean": float(group[descriptor].mean()),
+               "worlds": int(len(set(worlds))), "runs": int(len(group))}
+        for name, values in metrics:
+            row[name], row[f"{name}_lo"], row[f"{name}_hi"] = mean_interval(values(group).to_numpy(float), worlds, seed)
+        rows.append(row)
+    return pd.DataFrame(rows, columns=columns)

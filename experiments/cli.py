@@ -52,6 +52,7 @@ def _paper(args) -> int:
 
 def _list(args) -> int:
     from papf.experiments.spec import builtin_grids
+    from papf.pipeline.families import FAMILIES
     from papf.pipeline.scenarios import SCENARIOS
     from papf.pipeline.vehicles import VEHICLES
     from papf.planning.registry import PLANNERS
@@ -59,7 +60,7 @@ def _list(args) -> int:
     from papf.tracking.models import MODELS
     from papf.tracking.registry import TRACKERS
 
-    for label, names in (("scenarios", SCENARIOS), ("planners", PLANNERS), ("trackers", TRACKERS),
+    for label, names in (("scenarios", SCENARIOS), ("families", FAMILIES), ("planners", PLANNERS), ("trackers", TRACKERS),
                          ("vehicles", VEHICLES), ("filters", FILTERS), ("motion models", MODELS),
                          ("grids", builtin_grids())):
         print(f"{label + ':':14} " + ", ".join(names))
@@ -183,6 +184,27 @@ def summary_view(table: pd.DataFrame, by) -> pd.DataFrame:
     return view
 
 
+def _difficulty(runs, descriptor, bins) -> int:
+    """``papf grid summary DIR --difficulty DESCRIPTOR``: outcomes against a world descriptor."""
+    from papf.experiments.analysis import difficulty_table
+
+    try:
+        table = difficulty_table(runs, descriptor, bins)
+    except ValueError as err:
+        raise CommandLineError(f"papf: {err}") from None
+    if table.empty:
+        raise CommandLineError(f"papf: {descriptor} takes fewer than two values over the worlds of this grid")
+    view = table[["tracker.name", "planner.name", "bin_lo", "bin_hi", "worlds"]].copy()
+    for name in ("success", "violation_depth_m", "spl_safe"):
+        view[name] = [f"{v:.2f} ({lo:.2f}-{hi:.2f})" for v, lo, hi in
+                      zip(table[name], table[f"{name}_lo"], table[f"{name}_hi"])]
+    with pd.option_context("display.width", 250, "display.max_columns", 20):
+        print(view.to_string(index=False, float_format=lambda v: f"{v:.3g}"))
+    print(f"(bins of {descriptor} over the worlds; 95 % intervals from a bootstrap over worlds; "
+          f"{runs['world_id'].nunique()} worlds in {len(runs)} runs)")
+    return 0
+
+
 def _grid_summary(args) -> int:
     from papf.experiments.analysis import DEFAULT_BY, paired_difference, parameter_columns, summarize
     from papf.experiments.runner import load_results
@@ -190,6 +212,8 @@ def _grid_summary(args) -> int:
     if getattr(args, "pool", False) and not args.compare:
         raise CommandLineError("papf: --pool pools the cells of a paired comparison: it needs --compare A B")
     runs, _ = load_results(args.dir)
+    if getattr(args, "difficulty", None):
+        return _difficulty(runs, args.difficulty, args.bins)
     parameters = parameter_columns(runs)
     by = args.by.split(",") if args.by else list(DEFAULT_BY)
     unknown = [c for c in by if c not in runs.columns]
@@ -275,6 +299,10 @@ def build_parser() -> argparse.ArgumentParser:
     summary.add_argument("--metric", default="max_p_any", help="metric of the paired comparison")
     summary.add_argument("--pool", action="store_true",
                          help="pool the paired comparison's cells of each scenario (default: one row per cell)")
+    summary.add_argument("--difficulty", metavar="DESCRIPTOR",
+                         help="instead: success, violation depth and SPL against a world descriptor "
+                              "(detour_ratio, narrowest_gap_rs, obstacle_density, ...), binned")
+    summary.add_argument("--bins", type=int, default=4, help="bins of --difficulty (default 4)")
     summary.set_defaults(run=_grid_summary)
     plot = grid_sub.add_parser("plot", help="standard figures of a grid")
     plot.add_argument("dir")

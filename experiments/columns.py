@@ -52,6 +52,8 @@ def run_columns(cell, stages) -> dict:
     :class:`~papf.experiments.spec.Stages` built for it."""
     scenario, tracker = stages.scenario, stages.tracker
     columns = {"scenario": scenario.name}
+    if hasattr(scenario, "draw"):  # a family: its parameters
+        columns.update({f"scenario.{k}": v for k, v in stage_params(scenario).items()})
     for section, stage in (("planner", stages.planner), ("tracker", tracker), ("vehicle", stages.vehicle)):
         columns[f"{section}.name"] = cell.get(f"{section}.name", stage_name(stage))
         columns.update({f"{section}.{k}": v for k, v in stage_params(stage).items()})

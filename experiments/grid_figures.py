@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from papf.experiments.analysis import exact_rates, mean_interval  # noqa: E402
+from papf.experiments.analysis import DIFFICULTY, difficulty_table, exact_rates, mean_interval  # noqa: E402
 from papf.experiments.figures import save_figure  # noqa: E402
 
 
@@ -98,6 +98,41 @@ def grid_figures(runs, out: Path, *, metric="max_p_any", steps=None) -> list[Pat
         ax.set_xticks(range(len(labels)), labels, rotation=45, ha="right", fontsize=8)
         ax.set(ylabel=metric, title=f"{scenario}: {metric} by planner / tracker (95 % CI)")
         files.append(save_figure(fig, out / f"{scenario}_{metric}_by_stage.png", dpi=110))
+    files += difficulty_figures(ok, out)
     if steps is not None and len(steps):
         files += reliability_diagram(steps, ok, out)
+    return files
+
+
+DIFFICULTY_PANELS = (("success", "success (reached)"), ("violation_depth_m", "violation depth [m]"),
+                     ("spl_safe", "SPL (shortest safe path)"))
+MIN_WORLDS = 20  # fewer worlds than this make no difficulty curve
+
+
+def difficulty_figures(runs, out: Path, bins: int = 4) -> list[Path]:
+    """Per tracker and world descriptor (detour ratio, narrowest gap, obstacle density):
+    success, violation depth and SPL against the descriptor, binned, one line per planner,
+    95 % intervals over worlds. Drawn when the runs hold at least MIN_WORLDS worlds."""
+    ok = runs[runs["status"] == "ok"]
+    if "world_id" not in ok or ok["world_id"].nunique() < MIN_WORLDS:
+        return []
+    files = []
+    for descriptor in DIFFICULTY:
+        if descriptor not in ok:
+            continue
+        table = difficulty_table(ok, descriptor, bins)
+        for tracker, part in table.groupby("tracker.name", sort=False):
+            if part["bin"].nunique() < 2:
+                continue
+            fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+            for planner, lines in part.groupby("planner.name", sort=False):
+                for ax, (metric, label) in zip(axes, DIFFICULTY_PANELS):
+                    line, = ax.plot(lines["descriptor_mean"], lines[metric], marker="o", label=planner)
+                    ax.fill_between(lines["descriptor_mean"], lines[f"{metric}_lo"], lines[f"{metric}_hi"],
+                                    alpha=0.15, color=line.get_color())
+                    ax.set(xlabel=descriptor, ylabel=label)
+            axes[0].legend(fontsize=7, framealpha=0.6)
+            fig.suptitle(f"tracker {tracker}: outcomes against {descriptor} ({bins} bins of worlds, 95 % CI over worlds)",
+                         fontsize=9)
+            files.append(save_figure(fig, out / f"difficulty_{tracker}_vs_{descriptor}.png", dpi=110))
     return files

@@ -74,6 +74,22 @@ def run_seed(root_seed: int, scenario: str, replicate: int) -> np.random.SeedSeq
     return np.random.SeedSequence(root_seed, spawn_key=(zlib.crc32(scenario.encode()), replicate))
 
 
+def world_stream(root_seed: int, scenario: str, replicate: int) -> np.random.Generator:
+    """The stream a scenario family draws a run's world from: from the root seed, the
+    family with its parameters (its ``key``) and the replicate only, apart from the
+    episode's own streams, so every planner and tracker of a replicate sees that world."""
+    return np.random.default_rng(np.random.SeedSequence(root_seed, spawn_key=(zlib.crc32(scenario.encode()), replicate,
+                                                                              WORLD_STREAM)))
+
+
+WORLD_STREAM = 0x5CE0E  # a spawn-key entry no run seed has (theirs stop at the replicate)
+
+
+def scenario_key(scenario) -> str:
+    """What seeds a run's world: a named scenario's name, or a family with its parameters."""
+    return scenario.key if hasattr(scenario, "draw") else scenario.name
+
+
 def world_id(root_seed: int, scenario: str, replicate: int) -> str:
     """The key of a run's world: the arguments of :func:`run_seed`. Every run with the
     same key (every planner, tracker, noise level ... of one replicate) sees the same true
@@ -97,7 +113,7 @@ def _row_head(task: RunTask, root_seed: int, spec_hash: str, status: str, error:
         except ValueError:
             stages = None
     params = run_columns(task.cell, stages) if stages is not None else dict(task.cell.params)
-    scenario = str(task.cell.get("scenario"))
+    scenario = scenario_key(stages.scenario) if stages is not None else str(task.cell.get("scenario"))
     return {"run_id": task.run_id, "cell_id": task.cell.cell_id, "cell_index": task.cell.index,
             "replicate": task.replicate, "world_id": world_id(root_seed, scenario, task.replicate),
             "spec_hash": spec_hash, "status": status, "error": error, **params}
@@ -115,7 +131,11 @@ def run_one(task: RunTask, root_seed: int, keep_steps: bool, spec_hash: str = ""
         return row, None
     row = _row_head(task, root_seed, spec_hash, "ok", "", stages)
     try:
-        episode = run_episode(stages.scenario, stages.planner, seed=run_seed(root_seed, stages.scenario.name, task.replicate),
+        key = scenario_key(stages.scenario)
+        scenario = stages.scenario
+        if hasattr(scenario, "draw"):  # a family: this replicate's world
+            scenario = scenario.draw(world_stream(root_seed, key, task.replicate))
+        episode = run_episode(scenario, stages.planner, seed=run_seed(root_seed, key, task.replicate),
                               **stages.episode_arguments())
         row.update({k: v for k, v in episode.summary.items() if k not in IDENTITY})
         if keep_steps:

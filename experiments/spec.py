@@ -28,6 +28,7 @@ from pathlib import Path
 from papf.core.registry import keyword_parameters
 from papf.core.tracker import traits as tracker_traits
 from papf.experiments.columns import column_kinds, run_columns, stage_params
+from papf.pipeline.families import FAMILIES, make_family
 from papf.pipeline.scenarios import get_scenario
 from papf.pipeline.vehicles import VEHICLES
 from papf.planning.registry import PLANNERS, make_planner
@@ -197,8 +198,13 @@ def _flatten(base: dict) -> dict:
         if key not in SECTIONS:
             raise SpecError(f"unknown key base.{key}; valid: {', '.join(SECTIONS)}")
         if isinstance(value, dict):
-            if key == "scenario":
-                raise SpecError("base.scenario must be a scenario name, e.g. scenario = \"paper-case1\"")
+            if key == "scenario":  # a family and its parameters: scenario = { family = "gap", width = 1.5 }
+                if "family" not in value:
+                    raise SpecError("base.scenario must be a scenario name, e.g. scenario = \"paper-case1\", or a "
+                                    f"family table, e.g. scenario = {{ family = \"random-static\" }}; families: "
+                                    f"{', '.join(FAMILIES)}")
+                value = dict(value)
+                flat["scenario"] = value.pop("family")
             for sub, v in value.items():
                 flat[f"{key}.{sub}"] = v
         elif key == "scenario":
@@ -294,9 +300,18 @@ class Stages:
 
 
 def build_stages(cell: Cell) -> Stages:
-    """The :class:`Stages` of one cell; a SpecError names the offending key."""
+    """The :class:`Stages` of one cell; a SpecError names the offending key. A scenario
+    family's cell gets the family (its world is drawn per replicate by the runner)."""
+    name = _name(cell.get("scenario"), "scenario")
+    family_params = cell.section("scenario")
     try:
-        scenario = get_scenario(_name(cell.get("scenario"), "scenario"))
+        if name in FAMILIES:
+            scenario = make_family(name, **family_params)
+        elif family_params:
+            raise SpecError(f"scenario.{next(iter(family_params))}: scenario {name!r} is a named scenario; "
+                            f"parameters belong to a family ({', '.join(FAMILIES)})")
+        else:
+            scenario = get_scenario(name)
     except SpecError:
         raise
     except ValueError as err:
@@ -363,9 +378,9 @@ def _axes(table, where: str) -> dict:
     axes = {}
     for key, values in table.items():
         head, _, rest = key.partition(".")
-        if key != "scenario" and (head not in SECTIONS or head == "scenario"):
-            raise SpecError(f"unknown axis {key!r} in {where}; axes are 'scenario' or dotted keys of "
-                            f"{', '.join(s for s in SECTIONS if s != 'scenario')}")
+        if key != "scenario" and head not in SECTIONS:
+            raise SpecError(f"unknown axis {key!r} in {where}; axes are 'scenario', a family's 'scenario.<parameter>' "
+                            f"or dotted keys of {', '.join(s for s in SECTIONS if s != 'scenario')}")
         if key != "scenario" and not rest:
             raise SpecError(f"axis {key!r} in {where} names a section, not a parameter: it would change "
                             f"nothing; did you mean '{key}.name'?")
@@ -422,7 +437,7 @@ def _validate(base: dict, subgrids: tuple[Subgrid, ...]) -> list[str]:
                         or section == "sensor" and measures
                         or section in ("scenario", "vehicle", "run"))
                 takes[name] = takes.get(name, False) or used
-            moving = any(o.moving for o in scenario.obstacles)
+            moving = scenario.moving if hasattr(scenario, "draw") else any(o.moving for o in scenario.obstacles)
             if moving and stage_params(tracker).get("model") == "static":
                 warnings.append(f"tracker.model = 'static' on scenario {scenario.name!r}, whose obstacles "
                                 "move: the filter cannot follow them (model = 'constant-velocity', or leave "
@@ -468,6 +483,8 @@ def _template(scenario: str, planner: str, tracker: str, vehicle: str) -> tuple:
     target = getattr(TRACKERS[tracker], "func", TRACKERS[tracker])
     if tracker_traits(target).needs_measurements:
         keys += [(f"sensor.{f.name}", f.default) for f in fields(RangeBearingSensor) if f.init]
+    if scenario in FAMILIES:  # a family's parameters make its worlds
+        keys += [(f"scenario.{k}", v) for k, v in _factory_defaults(FAMILIES, scenario)]
     keys += [("run.dt", 0.1), ("run.max_steps", None)]
     return tuple(keys)
 

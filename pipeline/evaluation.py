@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import linear_sum_assignment
 
-from papf.pipeline import metrics, schema
+from papf.pipeline import descriptors, metrics, schema
 
 
 def pair_estimates(estimates, truth: np.ndarray) -> list[tuple[int, int, int]]:
@@ -145,6 +145,11 @@ def summary(rec, steps: pd.DataFrame, scenario, *, names: dict, seed, rules, tra
     # no random number: every replicate then drives it, and its prior risk is the cell's rate
     row["deterministic_path"] = bool(rec.deterministic)
     row.update(metrics.prior_path_risk(steps, scenario) if rec.deterministic else metrics.NO_PRIOR_RISK)
+    row.update(descriptors.cached_world_descriptors(scenario.start, scenario.goal, rec.truth[0],
+                                                    scenario.danger_radius, scenario.collision_radius))
+    reference = row["shortest_safe_path_m"]
+    row["spl_safe"] = (float("nan") if not math.isfinite(reference) else
+                       float(rec.reached) * reference / max(row["path_length_m"], reference))
     for column in schema.TRACKER_COLUMNS:
         row[column.name] = tracker_report.get(column.name, column.absent)
     return {name: row[name] for name in schema.run_names()}

@@ -105,6 +105,18 @@ RUN_COLUMNS = (
     Column("prior_danger_p", "float", "", "for a deterministic path, the prior probability that an obstacle comes "
            "within R_s of it (static obstacles; NaN otherwise)"),
     Column("prior_collision_p", "float", "", "the same, within the collision radius"),
+    # how hard the world is, on its true obstacles at t = 0 (papf.pipeline.descriptors)
+    Column("shortest_safe_path_m", "float", "m", "the shortest path keeping R_s from every true obstacle "
+           "(lattice search); NaN when none exists"),
+    Column("shortest_path_m", "float", "m", "the shortest path keeping the collision radius"),
+    Column("detour_ratio", "float", "", "the shortest safe path over the straight start–goal distance"),
+    Column("narrowest_gap_rs", "float", "", "the narrowest gap that path passes through: the distance between "
+           "the two obstacles either side, in units of 2 R_s (NaN: none)"),
+    Column("obstacle_density", "float", "", "the share of the corridor within 2 R_s of the straight line that "
+           "lies within R_s of an obstacle"),
+    Column("feasible", "bool", "", "a path keeping R_s from every true obstacle exists"),
+    Column("spl_safe", "float", "", "SPL against the shortest safe path: ℓ/max(p, ℓ) if reached, else 0, ℓ "
+           "the shortest safe path (NaN when none exists)"),
 ) + TRACKER_COLUMNS
 
 GRID_COLUMNS = (

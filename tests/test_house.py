@@ -193,9 +193,10 @@ def test_track_management_parts_are_swapped_by_a_parameter():
 # --- the shipped grids' tables are what they were when recorded ---------------------------
 
 RECORDED = ROOT / "tests" / "data" / "shipped_rows.json"
-# runs-table columns declared after the recording (none since the Kalman rows were re-recorded
-# for issue 12's track management defaults; the oracle rows are those of 2d711a3)
-ADDED_SINCE_RECORDING: tuple[str, ...] = ()
+# runs-table columns declared after the recording (the Kalman rows re-recorded for issue 12's
+# track management defaults; the oracle rows are those of 2d711a3): the world descriptors
+ADDED_SINCE_RECORDING: tuple[str, ...] = ("shortest_safe_path_m", "shortest_path_m", "detour_ratio", "narrowest_gap_rs",
+                                          "obstacle_density", "feasible", "spl_safe")
 
 
 def canonical(value) -> str:

@@ -1,0 +1,52 @@
+"""What a generated world costs beside the episode run on it.
+
+For each scenario family (its defaults, and a crowded or narrow variant), 10 worlds: the
+time to draw the world and to compute its descriptors (uncached; the runner computes them
+once per world and process, and every planner and tracker of a replicate shares them),
+beside one PAPF episode on that world with the paper's oracle and one with the EKF, in the
+same process. Prints the medians and the ratio (world / episode); the issue's target is
+at most 5 %.
+
+Run: ``.venv/bin/python benchmarks/world_generation.py`` (about 3 minutes).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from papf.pipeline.descriptors import world_descriptors
+from papf.pipeline.episode import run_episode
+from papf.pipeline.families import make_family
+from papf.planning.planners import ProbabilisticAPF
+from papf.tracking import make_tracker
+
+CASES = [("random-static", {}), ("random-static", {"obstacles": 30, "min_separation": 2.0}),
+         ("gap", {}), ("gap", {"width": 0.5, "obstacles": 4, "clutter": 6}),
+         ("random-moving", {}), ("random-moving", {"static": 10, "movers": 5})]
+
+
+def main(worlds=10):
+    print("family (parameters)                              world + descriptors   oracle episode   EKF episode"
+          "   world/oracle  world/EKF")
+    for name, params in CASES:
+        family = make_family(name, **params)
+        made, oracle, ekf = [], [], []
+        for seed in range(worlds):
+            start = time.perf_counter()
+            scenario = family.draw(np.random.default_rng(seed))
+            truth = np.array([o.truth for o in scenario.obstacles])
+            world_descriptors(scenario.start, scenario.goal, truth, scenario.danger_radius, scenario.collision_radius)
+            made.append(time.perf_counter() - start)
+            for times, tracker in ((oracle, None), (ekf, make_tracker("ekf"))):
+                start = time.perf_counter()
+                run_episode(scenario, ProbabilisticAPF(), seed=seed, tracker=tracker)
+                times.append(time.perf_counter() - start)
+        w, o, e = (float(np.median(v)) for v in (made, oracle, ekf))
+        label = f"{name} {params}" if params else name
+        print(f"{label:<48s} {w * 1e3:10.1f} ms {o * 1e3:13.1f} ms {e * 1e3:11.0f} ms {w / o:12.1%} {w / e:10.1%}")
+
+
+if __name__ == "__main__":
+    main()
