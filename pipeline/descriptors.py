@@ -89,15 +89,25 @@ def _shortest(free, xs, ys, h, start, goal):
 
 def _smooth(points, free, step):
     """The path pulled straight: from each kept point, on to the farthest later point whose
-    segment is free at every ``step`` along it (``free``: (k, 2) points → (k,) bool)."""
+    segment is free at every ``step`` along it (``free``: (k, 2) points → (k,) bool; the
+    segments of one point are checked in one call)."""
     kept, i, last = [points[0]], 0, len(points) - 1
     while i < last:
-        for j in range(last, i, -1):
-            a, b = points[i], points[j]
-            n = max(2, int(math.ceil(float(np.hypot(*(b - a))) / step)) + 1)
-            t = np.linspace(0.0, 1.0, n)[:, None]
-            if j == i + 1 or free(a + t * (b - a)).all():
-                break
+        ends = np.arange(i + 2, last + 1)  # the next point is always reachable (a lattice edge)
+        j = i + 1
+        if len(ends):
+            a = points[i]
+            samples, sizes = [], []
+            for e in ends:
+                n = max(2, int(math.ceil(float(np.hypot(*(points[e] - a))) / step)) + 1)
+                t = np.linspace(0.0, 1.0, n)[:, None]
+                samples.append(a + t * (points[e] - a))
+                sizes.append(n)
+            ok = free(np.concatenate(samples))
+            starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+            clear = np.logical_and.reduceat(ok, starts)
+            if clear.any():
+                j = int(ends[np.flatnonzero(clear)[-1]])
         kept.append(points[j])
         i = j
     kept = np.array(kept)
