@@ -195,3 +195,15 @@ def test_grid_plot_draws_the_difficulty_curves(tmp_path):
                                              "difficulty_oracle_vs_obstacle_density.png"]
     assert all(f.stat().st_size > 0 for f in files)
     assert difficulty_figures(_difficulty_runs(worlds=10), tmp_path / "few") == []  # too few worlds for a curve
+
+
+def test_grid_summary_prints_the_difficulty_table_and_refuses_an_unknown_descriptor(tmp_path):
+    from test_cli import run_cli
+
+    spec = parse_spec({**SPEC, "replicates": 3})
+    run_grid(spec, tmp_path, executor=SerialExecutor(), progress=False)
+    result = run_cli("grid", "summary", str(tmp_path), "--difficulty", "obstacle_density", "--bins", "2")
+    assert result.returncode == 0 and "success" in result.stdout and "bins of obstacle_density" in result.stdout
+    bad = run_cli("grid", "summary", str(tmp_path), "--difficulty", "hardness")
+    assert bad.returncode == 2 and "unknown descriptor 'hardness'" in bad.stderr
+    assert len(bad.stderr.strip().splitlines()) == 1 and "Traceback" not in bad.stderr
