@@ -87,53 +87,55 @@ def _shortest(free, xs, ys, h, start, goal):
     return length, points
 
 
-def _smooth(points, free, step):
+def _smooth(points, free, step, batch=8):
     """The path pulled straight: from each kept point, on to the farthest later point whose
-    segment is free at every ``step`` along it (``free``: (k, 2) points → (k,) bool; the
-    segments of one point are checked in one call)."""
+    segment is free at every ``step`` along it (``free``: (k, 2) points → (k,) bool). The
+    candidates are checked farthest first, ``batch`` segments to one call of ``free``."""
     kept, i, last = [points[0]], 0, len(points) - 1
     while i < last:
-        ends = np.arange(i + 2, last + 1)  # the next point is always reachable (a lattice edge)
-        j = i + 1
-        if len(ends):
-            a = points[i]
-            samples, sizes = [], []
-            for e in ends:
-                n = max(2, int(math.ceil(float(np.hypot(*(points[e] - a))) / step)) + 1)
-                t = np.linspace(0.0, 1.0, n)[:, None]
-                samples.append(a + t * (points[e] - a))
-                sizes.append(n)
-            ok = free(np.concatenate(samples))
-            starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-            clear = np.logical_and.reduceat(ok, starts)
+        j = i + 1  # the next point is always reachable (a lattice edge)
+        a = points[i]
+        for top in range(last, i + 1, -batch):
+            ends = np.arange(top, max(i + 1, top - batch), -1)
+            lengths = np.hypot(points[ends, 0] - a[0], points[ends, 1] - a[1])
+            sizes = np.maximum(2, np.ceil(lengths / step).astype(int) + 1)
+            offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+            index = np.arange(int(sizes.sum())) - np.repeat(offsets, sizes)
+            t = index * np.repeat(1.0 / (sizes - 1), sizes)  # np.linspace(0, 1, n) of each segment
+            t[offsets + sizes - 1] = 1.0
+            samples = a + t[:, None] * (np.repeat(points[ends], sizes, axis=0) - a)
+            clear = np.logical_and.reduceat(free(samples), offsets)
             if clear.any():
-                j = int(ends[np.flatnonzero(clear)[-1]])
+                j = int(ends[np.flatnonzero(clear)[0]])
+                break
         kept.append(points[j])
         i = j
     kept = np.array(kept)
     return float(np.sum(np.hypot(*np.diff(kept, axis=0).T))), kept
 
 
-def _crosses(path, a, b) -> bool:
-    """Whether the polyline ``path`` crosses the segment a–b."""
-    p, q = path[:-1], path[1:]
-    def orient(u, v, w):
-        return (v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1]) - (v[..., 1] - u[..., 1]) * (w[..., 0] - u[..., 0])
-    d1, d2 = orient(p, q, a), orient(p, q, b)
-    d3, d4 = orient(a, b, p), orient(a, b, q)
-    return bool(np.any((d1 * d2 < 0) & (d3 * d4 < 0)))
+def _orient(u, v, w):
+    return (v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1]) - (v[..., 1] - u[..., 1]) * (w[..., 0] - u[..., 0])
+
+
+def _crossed(path, a, b) -> np.ndarray:
+    """(m,) whether the polyline ``path`` crosses each of the segments a[k]–b[k] ((m, 2) each)."""
+    p, q = path[:-1][None], path[1:][None]  # (1, e, 2)
+    a, b = a[:, None], b[:, None]  # (m, 1, 2)
+    d1, d2 = _orient(p, q, a), _orient(p, q, b)
+    d3, d4 = _orient(a, b, p), _orient(a, b, q)
+    return np.any((d1 * d2 < 0) & (d3 * d4 < 0), axis=1)
 
 
 def narrowest_gap(path, positions, danger_radius) -> float:
     """The narrowest gap the path passes through, in units of 2 R_s (NaN: none)."""
-    best = math.inf
     n = len(positions)
-    for i in range(n):
-        for j in range(i + 1, n):
-            d = float(np.hypot(*(positions[i] - positions[j])))
-            if d / (2 * danger_radius) < best and _crosses(path, positions[i], positions[j]):
-                best = d / (2 * danger_radius)
-    return best if math.isfinite(best) else float("nan")
+    if n < 2:
+        return float("nan")
+    i, j = np.triu_indices(n, 1)
+    gaps = np.hypot(*(positions[i] - positions[j]).T) / (2 * danger_radius)
+    crossed = _crossed(path, positions[i], positions[j])
+    return float(gaps[crossed].min()) if crossed.any() else float("nan")
 
 
 def world_descriptors(start, goal, positions, danger_radius, collision_radius, resolution=RESOLUTION) -> dict:
