@@ -5,7 +5,8 @@ time to draw the world and to compute its descriptors (uncached; the runner comp
 once per world and process, and every planner and tracker of a replicate shares them),
 beside one PAPF episode on that world with the paper's oracle and one with the EKF, in the
 same process. Prints the medians and the ratio (world / episode); the issue's target is
-at most 5 %.
+at most 5 %. Then the lattice's accuracy: the shortest safe path of ten worlds of 16
+obstacles on the default 0.5 m lattice against a 0.25 m one.
 
 Run: ``.venv/bin/python benchmarks/world_generation.py`` (about 3 minutes).
 """
@@ -46,6 +47,15 @@ def main(worlds=10):
         w, o, e = (float(np.median(v)) for v in (made, oracle, ekf))
         label = f"{name} {params}" if params else name
         print(f"{label:<48s} {w * 1e3:10.1f} ms {o * 1e3:13.1f} ms {e * 1e3:11.0f} ms {w / o:12.1%} {w / e:10.1%}")
+    family = make_family("random-static", obstacles=16)
+    worst = 0.0
+    for seed in range(10):
+        scenario = family.draw(np.random.default_rng(seed))
+        truth = np.array([o.truth for o in scenario.obstacles])
+        a, b = (world_descriptors(scenario.start, scenario.goal, truth, 5.0, 1.0, resolution=h)["shortest_safe_path_m"]
+                for h in (0.5, 0.25))
+        worst = max(worst, abs(a - b) / b)
+    print(f"shortest safe path, 0.5 m lattice against 0.25 m, ten worlds of 16 obstacles: at most {worst:.2%} apart")
 
 
 if __name__ == "__main__":

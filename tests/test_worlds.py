@@ -133,7 +133,7 @@ def test_the_safe_path_around_one_obstacle_is_the_tangent_and_arc_path():
     tangent = math.sqrt(d * d - R * R)
     arc = R * (math.pi - 2 * math.acos(R / d))
     exact = 2 * tangent + arc
-    assert desc["shortest_safe_path_m"] == pytest.approx(exact, rel=0.03)
+    assert desc["shortest_safe_path_m"] == pytest.approx(exact, rel=0.01)
     assert desc["shortest_safe_path_m"] >= exact - 0.5  # a lattice path cannot cut far inside
     assert desc["shortest_path_m"] < desc["shortest_safe_path_m"]
 
