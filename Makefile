@@ -40,6 +40,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/planner_steps.py
 	$(BIN)/python benchmarks/grid_throughput.py
 	$(BIN)/python benchmarks/summary_speed.py
+	$(BIN)/python benchmarks/world_generation.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache
