@@ -15,6 +15,7 @@ from dataclasses import fields, is_dataclass
 
 from papf.core.contracts import stage_name
 from papf.core.tracker import traits as tracker_traits
+from papf.pipeline.families import is_family
 
 # The registry name goes in ``<section>.name``; the class's own ``name`` is not a parameter.
 _NOT_PARAMETERS = ("name",)
@@ -52,7 +53,7 @@ def run_columns(cell, stages) -> dict:
     :class:`~papf.experiments.spec.Stages` built for it."""
     scenario, tracker = stages.scenario, stages.tracker
     columns = {"scenario": scenario.name}
-    if hasattr(scenario, "draw"):  # a family: its parameters
+    if is_family(scenario):  # its parameters
         columns.update({f"scenario.{k}": v for k, v in stage_params(scenario).items()})
     for section, stage in (("planner", stages.planner), ("tracker", tracker), ("vehicle", stages.vehicle)):
         columns[f"{section}.name"] = cell.get(f"{section}.name", stage_name(stage))

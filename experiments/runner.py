@@ -33,6 +33,7 @@ from papf.experiments.columns import run_columns
 from papf.core.files import atomic_write, write_parquet
 from papf.experiments.spec import Cell, GridSpec, build_stages
 from papf.pipeline.episode import run_episode
+from papf.pipeline.families import is_family
 
 IDENTITY = ("scenario", "planner", "tracker", "vehicle", "seed")  # already among the parameters
 ROW_HEAD = ("run_id", "cell_id", "cell_index", "replicate", "world_id", "spec_hash", "status", "error")
@@ -87,7 +88,7 @@ WORLD_STREAM = 0x5CE0E  # a spawn-key entry no run seed has (theirs stop at the 
 
 def scenario_key(scenario) -> str:
     """What seeds a run's world: a named scenario's name, or a family with its parameters."""
-    return scenario.key if hasattr(scenario, "draw") else scenario.name
+    return scenario.key if is_family(scenario) else scenario.name
 
 
 def world_id(root_seed: int, scenario: str, replicate: int) -> str:
@@ -133,7 +134,7 @@ def run_one(task: RunTask, root_seed: int, keep_steps: bool, spec_hash: str = ""
     try:
         key = scenario_key(stages.scenario)
         scenario = stages.scenario
-        if hasattr(scenario, "draw"):  # a family: this replicate's world
+        if is_family(scenario):  # this replicate's world
             scenario = scenario.draw(world_stream(root_seed, key, task.replicate))
         episode = run_episode(scenario, stages.planner, seed=run_seed(root_seed, key, task.replicate),
                               **stages.episode_arguments())

@@ -28,7 +28,7 @@ from pathlib import Path
 from papf.core.registry import keyword_parameters
 from papf.core.tracker import traits as tracker_traits
 from papf.experiments.columns import column_kinds, run_columns, stage_params
-from papf.pipeline.families import FAMILIES, make_family
+from papf.pipeline.families import FAMILIES, is_family, make_family
 from papf.pipeline.scenarios import get_scenario
 from papf.pipeline.vehicles import VEHICLES
 from papf.planning.registry import PLANNERS, make_planner
@@ -437,7 +437,7 @@ def _validate(base: dict, subgrids: tuple[Subgrid, ...]) -> list[str]:
                         or section == "sensor" and measures
                         or section in ("scenario", "vehicle", "run"))
                 takes[name] = takes.get(name, False) or used
-            moving = scenario.moving if hasattr(scenario, "draw") else any(o.moving for o in scenario.obstacles)
+            moving = scenario.moving if is_family(scenario) else any(o.moving for o in scenario.obstacles)
             if moving and stage_params(tracker).get("model") == "static":
                 warnings.append(f"tracker.model = 'static' on scenario {scenario.name!r}, whose obstacles "
                                 "move: the filter cannot follow them (model = 'constant-velocity', or leave "

@@ -138,16 +138,20 @@ def narrowest_gap(path, positions, danger_radius) -> float:
     return float(gaps[crossed].min()) if crossed.any() else float("nan")
 
 
+def _clearance(x, y, positions) -> np.ndarray:
+    """The distance from each point (x, y arrays of one shape) to the nearest obstacle centre."""
+    if not len(positions):
+        return np.full(np.shape(x), np.inf)
+    return np.min(np.hypot(x[..., None] - positions[:, 0], y[..., None] - positions[:, 1]), axis=-1)
+
+
 def world_descriptors(start, goal, positions, danger_radius, collision_radius, resolution=RESOLUTION) -> dict:
     """The difficulty of one world: the columns of :data:`NAMES` (see the module)."""
     start, goal = np.asarray(start, float), np.asarray(goal, float)
     positions = np.asarray(positions, float).reshape(-1, 2)
     xs, ys, h = _lattice(start, goal, positions, danger_radius + 2.0, resolution)
     X, Y = np.meshgrid(xs, ys, indexing="ij")
-    if len(positions):
-        clearance = np.min(np.hypot(X[..., None] - positions[:, 0], Y[..., None] - positions[:, 1]), axis=-1)
-    else:
-        clearance = np.full(X.shape, np.inf)
+    clearance = _clearance(X, Y, positions)
     near_ends = (np.hypot(X - start[0], Y - start[1]) <= danger_radius) | (np.hypot(X - goal[0], Y - goal[1]) <= danger_radius)
     collision_free = clearance > collision_radius
     safe_free = (clearance > danger_radius) | (near_ends & collision_free)
@@ -155,9 +159,7 @@ def world_descriptors(start, goal, positions, danger_radius, collision_radius, r
     short, short_path = _shortest(collision_free, xs, ys, h, start, goal)
 
     def point_clearance(points):
-        if not len(positions):
-            return np.full(len(points), np.inf)
-        return np.min(np.hypot(points[:, None, 0] - positions[:, 0], points[:, None, 1] - positions[:, 1]), axis=1)
+        return _clearance(points[:, 0], points[:, 1], positions)
 
     def safe_point(points):
         c = point_clearance(points)

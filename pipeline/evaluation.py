@@ -147,9 +147,8 @@ def summary(rec, steps: pd.DataFrame, scenario, *, names: dict, seed, rules, tra
     row.update(metrics.prior_path_risk(steps, scenario) if rec.deterministic else metrics.NO_PRIOR_RISK)
     row.update(descriptors.cached_world_descriptors(scenario.start, scenario.goal, rec.truth[0],
                                                     scenario.danger_radius, scenario.collision_radius))
-    reference = row["shortest_safe_path_m"]
-    row["spl_safe"] = (float("nan") if not math.isfinite(reference) else
-                       float(rec.reached) * reference / max(row["path_length_m"], reference))
+    row["spl_safe"] = metrics.spl(rec.reached, row["path_length_m"], scenario.start, scenario.goal,
+                                  reference=row["shortest_safe_path_m"])
     for column in schema.TRACKER_COLUMNS:
         row[column.name] = tracker_report.get(column.name, column.absent)
     return {name: row[name] for name in schema.run_names()}

@@ -46,6 +46,13 @@ def _pair(value, name, *, low=0.0, strict=True) -> tuple[float, float]:
     return lo, hi
 
 
+def _integer(value, name, minimum) -> int:
+    """An integer count of at least ``minimum``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or int(value) != value or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
 def _size(value, name) -> tuple[float, float]:
     """A rectangle's (along, across) size [m], both > 0."""
     try:
@@ -200,17 +207,12 @@ class GapFamily(_Family):
     def __post_init__(self):
         self._check_common()
         check_positive(self.width, "scenario.width")
-        if isinstance(self.obstacles, bool) or int(self.obstacles) != self.obstacles or self.obstacles < 2:
-            raise ValueError(f"scenario.obstacles of a gap must be an integer >= 2, got {self.obstacles!r}")
+        _integer(self.obstacles, "scenario.obstacles of a gap", 2)
         check_positive(self.spacing, "scenario.spacing")
         if not 0 < self.position < 1:
             raise ValueError(f"scenario.position must be in (0, 1), got {self.position!r}")
-        lo, hi = (self.offset, self.offset) if isinstance(self.offset, (int, float)) else self.offset
-        if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
-            raise ValueError(f"scenario.offset must be a number or a [lo, hi] pair with lo <= hi, got {self.offset!r}")
-        object.__setattr__(self, "offset", (float(lo), float(hi)))
-        if isinstance(self.clutter, bool) or int(self.clutter) != self.clutter or self.clutter < 0:
-            raise ValueError(f"scenario.clutter must be an integer >= 0, got {self.clutter!r}")
+        object.__setattr__(self, "offset", _pair(self.offset, "scenario.offset", low=-math.inf, strict=False))
+        _integer(self.clutter, "scenario.clutter", 0)
         object.__setattr__(self, "sigma", _pair(self.sigma, "scenario.sigma"))
         object.__setattr__(self, "anisotropy", _pair(self.anisotropy, "scenario.anisotropy", low=1.0, strict=False))
 
@@ -264,8 +266,7 @@ class RandomMoving(_Family):
 
     def __post_init__(self):
         self._check_common()
-        if isinstance(self.static, bool) or int(self.static) != self.static or self.static < 0:
-            raise ValueError(f"scenario.static must be an integer >= 0, got {self.static!r}")
+        _integer(self.static, "scenario.static", 0)
         check_positive_integer(self.movers, "scenario.movers")
         area = _size(self.area, "scenario.area")
         object.__setattr__(self, "area", area)
@@ -300,6 +301,12 @@ class RandomMoving(_Family):
             extra = {"velocity": tuple(velocity), "velocity_cov": vcov, "acceleration_noise": float(self.acceleration)}
             obstacles.append((start, _belief(rng, self.sigma, self.anisotropy), extra))
         return self._scenario(obstacles, rng)
+
+
+def is_family(scenario) -> bool:
+    """Whether a cell's scenario is a family (its world drawn per replicate) rather than a
+    :class:`~papf.pipeline.scenarios.Scenario`."""
+    return isinstance(scenario, _Family)
 
 
 FAMILIES = Registry("scenario family", {"random-static": RandomStatic, "gap": GapFamily, "random-moving": RandomMoving})

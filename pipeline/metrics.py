@@ -85,10 +85,13 @@ def safety_metrics(min_clearance: float, scenario) -> dict:
             "collision_clearance_m": float(min_clearance - scenario.collision_radius)}
 
 
-def spl(reached: bool, path_length: float, start, goal) -> float:
+def spl(reached: bool, path_length: float, start, goal, reference: float | None = None) -> float:
     """Success weighted by path length (Anderson et al. 2018), one episode's term:
-    S ℓ / max(p, ℓ), with ℓ the straight start–goal distance and p the path length."""
-    straight = math.hypot(goal[0] - start[0], goal[1] - start[1])
+    S ℓ / max(p, ℓ), p the path length and ℓ the ``reference`` length (default the
+    straight start–goal distance; a NaN reference, no such path, gives NaN)."""
+    straight = math.hypot(goal[0] - start[0], goal[1] - start[1]) if reference is None else float(reference)
+    if not math.isfinite(straight):
+        return float("nan")
     if not reached:
         return 0.0
     return float(straight / max(path_length, straight)) if straight > 0 else 1.0
