@@ -115,7 +115,7 @@ def peer_run(scenario, made, q):
     return (time.perf_counter() - start) / (len(made) - 1), tracks
 
 
-def main(steps=150, repeats=5):
+def main(steps=150, repeats=7):
     print(f"tracker step on identical scans ({steps} scans of the benchmark field), papf EKF against Stone Soup; "
           f"the median of {repeats} passes each, taken in turn (one pass is noisy at these sub-millisecond steps)")
     for n in (3, 30):
@@ -133,11 +133,12 @@ def main(steps=150, repeats=5):
         peer_error = final_error([np.ravel(t.state_vector)[:2] for t in tracks], truth)
         for label in ("before", "default"):
             step = float(np.median(times[label]))
+            # each pass of papf paired with the Stone Soup pass run right after it
+            ratios = np.array(times["peer"]) / np.array(times[label])
             print(f"  {n:>3d} obstacles  papf {label:<8s} {step * 1e3:7.2f} ms  Stone Soup {theirs * 1e3:7.2f} ms  "
-                  f"(papf {theirs / step:5.1f} times faster; passes {min(times['peer']) / max(times[label]):.1f}-"
-                  f"{max(times['peer']) / min(times[label]):.1f})  final error papf {times[label + ' error']:.3f} m, "
+                  f"(papf {np.median(ratios):5.1f} times faster, the median of the paired passes; they range "
+                  f"{ratios.min():.1f}-{ratios.max():.1f})  final error papf {times[label + ' error']:.3f} m, "
                   f"Stone Soup {peer_error:.3f} m")
-
 
 if __name__ == "__main__":
     main()

@@ -20,6 +20,7 @@ from papf.planning.planners import ProbabilisticAPF
 from papf.tracking import RangeBearingSensor, make_tracker
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from references import numpy_code_path  # noqa: E402
 from tracking_accuracy import BEFORE  # noqa: E402
 
 
@@ -30,15 +31,22 @@ def field(n, rng):
     return Scenario(f"field-{n}", (0.0, 0.0), (30.0, 30.0), obstacles)
 
 
-def step_time(name, n, steps=200, **params):
+def step_time(name, n, steps=200, numpy_path=False, **params):
+    """Seconds per tracker step over ``steps`` scans of the benchmark field; with
+    ``numpy_path`` the association geometry takes the NumPy code path that the compiled
+    gating replaced (tests/references.py)."""
     rng = np.random.default_rng(n)
     scenario = field(n, rng)
     truth = scenario.draw_truth(rng)
     sensor = RangeBearingSensor()
-    tracker = make_tracker(name, **params)
-    tracker.reset(scenario, rng)
     poses = [np.array([0.05 * k, 0.05 * k, math.pi / 4]) for k in range(steps)]
     scans = [sensor.measure(0.1 * k, poses[k], truth, rng) for k in range(steps)]
+    if numpy_path:
+        associator, convert = numpy_code_path()
+        params = {**params, "associator": associator}
+        scans = [convert(s) for s in scans]
+    tracker = make_tracker(name, **params)
+    tracker.reset(scenario, rng)
     tracker.update(0.0, poses[0], scans[0])
     start = time.perf_counter()
     for k in range(1, steps):
@@ -46,16 +54,36 @@ def step_time(name, n, steps=200, **params):
     return (time.perf_counter() - start) / (steps - 1)
 
 
+def paired(first, second, repeats=7):
+    """(median first, median second, median and range of the ratios first/second) over
+    ``repeats`` passes taken in turn (these sub-millisecond steps are noisy: one pass is not
+    a figure)."""
+    a, b = [], []
+    for _ in range(repeats):
+        a.append(first())
+        b.append(second())
+    ratios = np.array(a) / np.array(b)
+    return float(np.median(a)), float(np.median(b)), float(np.median(ratios)), float(ratios.min()), float(ratios.max())
+
+
 def main():
     print("tracker step (predict all tracks, GNN association, updates), default sensor")
     for name in ("ekf", "ukf"):
         for n in (3, 30):
             print(f"  {name:<4s} {n:>3d} obstacles  {step_time(name, n) * 1e3:8.2f} ms per step")
-    print("the default EKF beside the track management before issue 12 (BEFORE in tests/tracking_accuracy.py, today's code path before)")
+    print("the default EKF beside the track management before issue 12 (BEFORE in tests/tracking_accuracy.py)")
     for n in (3, 30):
-        before, default = step_time("ekf", n, **BEFORE), step_time("ekf", n)
+        before, default, ratio, lo, hi = paired(lambda: step_time("ekf", n, **BEFORE), lambda: step_time("ekf", n))
         print(f"  ekf  {n:>3d} obstacles  before {before * 1e3:6.2f} ms, default {default * 1e3:6.2f} ms "
-              f"per step (default/before {default / before:.2f})")
+              f"per step (before/default {ratio:.2f}, passes {lo:.2f}-{hi:.2f})")
+    print("the default EKF beside the code path before the compiled gating (association geometry, view probability "
+          "and admission in NumPy: tests/references.py numpy_code_path)")
+    for name in ("ekf", "ukf"):
+        for n in (3, 30):
+            numpy_path, compiled, ratio, lo, hi = paired(lambda: step_time(name, n, numpy_path=True),
+                                                         lambda: step_time(name, n))
+            print(f"  {name:<4s} {n:>3d} obstacles  NumPy path {numpy_path * 1e3:6.2f} ms, compiled {compiled * 1e3:6.2f} ms "
+                  f"per step ({ratio:.2f} times faster, passes {lo:.2f}-{hi:.2f})")
     scenario = get_scenario("paper-case2")
     best = float("inf")
     for _ in range(3):

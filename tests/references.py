@@ -183,3 +183,111 @@ def mp_major_axis_probability(mu, cov, radius, *, complement=False, dps=30) -> f
         if complement:
             value += mpmath.ncdf((-R - db) / sb) + mpmath.ncdf((db - R) / sb)
         return float(value)
+
+
+# --- the NumPy forms of the association geometry that papf.tracking.gating compiles ---------
+
+def numpy_innovation_distances(means, covs, z, R, pose):
+    """((n, m) yᵀS⁻¹y, (n,) ln det S) with NumPy's stacked inverse and slogdet (the
+    associator's code path before it was compiled)."""
+    from papf.core.angles import wrap_angle
+    from papf.tracking.measurements import range_bearing, range_bearing_jacobian
+
+    predicted = range_bearing(means, pose)
+    H = range_bearing_jacobian(means, pose)
+    S = H @ covs @ np.swapaxes(H, -1, -2) + R
+    y = z[None, :, :] - predicted[:, None, :]
+    y[..., 1] = wrap_angle(y[..., 1])
+    d2 = np.einsum("tdi,tij,tdj->td", y, np.linalg.inv(S), y)
+    return d2, np.linalg.slogdet(S)[1]
+
+
+def numpy_view_probability(means, covs, pose, max_range, field_of_view):
+    """The chance each N(μ, P) lies in the coverage, with NumPy and scipy's ndtr (the
+    scan's code path before it was compiled)."""
+    from papf.core.angles import wrap_angle
+
+    means = np.asarray(means, float).reshape(-1, 2)
+    d = means - pose[:2]
+    r = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)
+    u = d / r[:, None]
+    radial = np.sqrt(np.maximum(np.einsum("ni,nij,nj->n", u, covs, u), 1e-18))
+    inside = ndtr((max_range - r) / radial)
+    if field_of_view < 2 * np.pi:
+        v = np.stack([-u[:, 1], u[:, 0]], axis=-1)
+        across = np.sqrt(np.maximum(np.einsum("ni,nij,nj->n", v, covs, v), 1e-18)) / r
+        off = np.abs(wrap_angle(np.arctan2(d[:, 1], d[:, 0]) - pose[2]))
+        inside = inside * ndtr((0.5 * field_of_view - off) / across)
+    return inside
+
+
+def numpy_associate_gated(gate, means, covs, z, R, pose, eligible=None, first=None, detection=None, clutter=None):
+    """:meth:`papf.tracking.association.GNNAssociator.associate_gated` in NumPy, as it was
+    before its geometry and admission were compiled (the reference for equality tests and
+    the code path the tracker benchmark measures beside today's)."""
+    from scipy.optimize import linear_sum_assignment
+
+    NO = 1e12
+
+    def assign(cost):
+        ok = cost < NO
+        if not ok.any():
+            return []
+        if (ok.sum(axis=0) <= 1).all() and (ok.sum(axis=1) <= 1).all():
+            rows, cols = np.nonzero(ok)
+            return [(int(r), int(c)) for r, c in zip(rows, cols)]
+        rows, cols = linear_sum_assignment(cost)
+        return [(int(r), int(c)) for r, c in zip(rows, cols) if cost[r, c] < NO]
+
+    n, m = len(means), len(z)
+    eligible = np.ones(n, bool) if eligible is None else np.asarray(eligible, bool)
+    if n == 0 or m == 0:
+        return [], [int(i) for i in np.flatnonzero(eligible)], list(range(m)), np.zeros(n, bool)
+    d2, log_det = numpy_innovation_distances(means, covs, z, R, pose)
+    inside = d2 <= gate
+    admissible = inside
+    if detection is not None and clutter is not None:
+        with np.errstate(divide="ignore"):
+            log_track = np.log(np.asarray(detection, float))[:, None] - 0.5 * d2 - np.log(2 * np.pi) - 0.5 * log_det[:, None]
+            log_clutter = np.log(np.asarray(clutter, float))[None, :]
+        admissible = inside & (log_track >= log_clutter)
+    admissible = admissible & eligible[:, None]
+    if first is None:
+        pairs = assign(np.where(admissible, d2, NO))
+    else:
+        first = np.asarray(first, bool)
+        pairs = assign(np.where(admissible & first[:, None], d2, NO))
+        left = np.ones(m, bool)
+        left[[c for _, c in pairs]] = False
+        pairs += assign(np.where(admissible & ~first[:, None] & left[None, :], d2, NO))
+    used_t = {r for r, _ in pairs}
+    used_d = {c for _, c in pairs}
+    missed = [i for i in range(n) if eligible[i] and i not in used_t]
+    free = [j for j in range(m) if j not in used_d and not inside[:, j].any()]
+    return pairs, missed, free, inside.any(axis=1)
+
+
+def numpy_code_path():
+    """(associator, scan converter) of the association in NumPy: a GNNAssociator whose
+    ``associate_gated`` is :func:`numpy_associate_gated`, and a function turning a scan into
+    one whose ``view_probability`` is :func:`numpy_view_probability`; with both a
+    KalmanTracker takes the code path before the compiled gating."""
+    from dataclasses import dataclass
+
+    from papf.tracking.association import GNNAssociator
+    from papf.tracking.sensors import Scan
+
+    @dataclass(frozen=True)
+    class NumpyGNNAssociator(GNNAssociator):
+        def associate_gated(self, *args, **kwargs):
+            return numpy_associate_gated(self.gate, *args, **kwargs)
+
+    @dataclass(frozen=True, eq=False)
+    class NumpyScan(Scan):
+        def view_probability(self, means, covs):
+            return numpy_view_probability(means, covs, self.pose, self.max_range, self.field_of_view)
+
+    def convert(scan):
+        return None if scan is None else NumpyScan(**{f: getattr(scan, f) for f in Scan.__dataclass_fields__})
+
+    return NumpyGNNAssociator(), convert

@@ -59,12 +59,14 @@ def test_the_layer_check_would_catch_an_upward_import(tmp_path):
     assert list(_imports(module)) == ["papf.pipeline.episode", "papf.planning.rays"]
 
 
-def test_the_base_layer_and_the_tracker_load_neither_numba_nor_a_planner():
+def test_the_base_layer_loads_neither_numba_nor_a_planner_and_the_tracker_no_planner():
     code = ("import sys, papf.core.validation, papf.core.registry, papf.core.angles, papf.core.planner, "
-            "papf.core.tracker, papf.core.vehicle, papf.core.sensor, papf.tracking, papf.tracking.measurements; "
-            "loaded = [m for m in sys.modules if m == 'numba' or m.startswith('papf.planning')]; print(loaded)")
+            "papf.core.tracker, papf.core.vehicle, papf.core.sensor; "
+            "core = [m for m in sys.modules if m == 'numba' or m.startswith('papf.planning')]; "
+            "import papf.tracking, papf.tracking.measurements; "
+            "tracking = [m for m in sys.modules if m.startswith('papf.planning')]; print(core, tracking)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.strip() == "[]"
+    assert out.strip() == "[] []"
 
 
 def test_the_loop_reads_declared_capabilities_not_probed_attributes():

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 
 from dataclasses import dataclass
 
@@ -10,8 +9,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 from scipy.stats import chi2
 
-from papf.core.angles import wrap_angle
-from papf.tracking.measurements import range_bearing, range_bearing_jacobian
+from papf.tracking.gating import admission, innovation_distances, uncontended_pairs
 
 
 @dataclass(frozen=True)
@@ -35,14 +33,8 @@ class GNNAssociator:
     def distances(self, means, covs, z, R, pose, *, with_log_det=False):
         """(n_tracks, n_detections) squared Mahalanobis distances of the innovations (and
         ln det S of each track's innovation covariance, when asked)."""
-        predicted = range_bearing(means, pose)
-        H = range_bearing_jacobian(means, pose)
-        S = H @ covs @ np.swapaxes(H, -1, -2) + R
-        y = z[None, :, :] - predicted[:, None, :]
-        y[..., 1] = wrap_angle(y[..., 1])
-        S_inv = np.linalg.inv(S)
-        d2 = np.einsum("tdi,tij,tdj->td", y, S_inv, y)
-        return (d2, np.linalg.slogdet(S)[1]) if with_log_det else d2
+        d2, log_det = innovation_distances(means, covs, z, R, pose)  # compiled (papf.tracking.gating)
+        return (d2, log_det) if with_log_det else d2
 
     def associate(self, means, covs, z, R, pose, eligible=None, first=None, detection=None, clutter=None):
         """(pairs, missed_tracks, free_detections).
@@ -70,45 +62,37 @@ class GNNAssociator:
         eligible = np.ones(n, bool) if eligible is None else np.asarray(eligible, bool)
         if n == 0 or m == 0:
             return [], [int(i) for i in np.flatnonzero(eligible)], list(range(m)), np.zeros(n, bool)
-        if detection is None or clutter is None:
-            d2 = self.distances(means, covs, z, R, pose)
-        else:
-            d2, log_det = self.distances(means, covs, z, R, pose, with_log_det=True)
-        inside = d2 <= self.gate
-        admissible = inside
-        if detection is not None and clutter is not None:  # the likelihood test on top of the gate
-            with np.errstate(divide="ignore"):
-                log_track = np.log(np.asarray(detection, float))[:, None] - 0.5 * d2 - math.log(2 * math.pi) - 0.5 * log_det[:, None]
-                log_clutter = np.log(np.asarray(clutter, float))[None, :]
-            admissible = inside & (log_track >= log_clutter)
-        admissible = admissible & eligible[:, None]
+        d2, log_det = self.distances(means, covs, z, R, pose, with_log_det=True)
+        # the gate, and the likelihood test on top of it when detection and clutter are given
+        inside, admissible = admission(d2, log_det, self.gate, detection, clutter)
+        admissible &= eligible[:, None]
         if first is None:
-            pairs = _assign(np.where(admissible, d2, _NO))
+            pairs = _assign(d2, admissible)
         else:
             first = np.asarray(first, bool)
-            pairs = _assign(np.where(admissible & first[:, None], d2, _NO))
-            left = np.ones(m, bool)
-            left[[c for _, c in pairs]] = False
-            pairs += _assign(np.where(admissible & ~first[:, None] & left[None, :], d2, _NO))
+            pairs = _assign(d2, admissible & first[:, None])
+            later = admissible & ~first[:, None]
+            for _, c in pairs:  # the detections the first tracks took are gone
+                later[:, c] = False
+            pairs += _assign(d2, later)
         used_t = {r for r, _ in pairs}
         used_d = {c for _, c in pairs}
+        taken_by_gate = inside.any(axis=0)  # detections inside some track's gate start no track
         missed = [i for i in range(n) if eligible[i] and i not in used_t]
-        free = [j for j in range(m) if j not in used_d and not inside[:, j].any()]
+        free = [j for j in range(m) if j not in used_d and not taken_by_gate[j]]
         return pairs, missed, free, inside.any(axis=1)
 
 
 _NO = 1e12  # the cost of an inadmissible pair
 
 
-def _assign(cost):
-    """The admissible pairs of least total cost (``linear_sum_assignment``; without
+def _assign(d2, admissible):
+    """The admissible pairs of least total distance (``linear_sum_assignment``; without
     contention, no detection admissible for two tracks nor a track for two detections,
     that is every admissible pair, taken directly)."""
-    ok = cost < _NO
-    if not ok.any():
-        return []
-    if (ok.sum(axis=0) <= 1).all() and (ok.sum(axis=1) <= 1).all():
-        rows, cols = np.nonzero(ok)
-        return [(int(r), int(c)) for r, c in zip(rows, cols)]
+    direct, pairs = uncontended_pairs(admissible)
+    if direct:
+        return [(int(r), int(c)) for r, c in pairs]
+    cost = np.where(admissible, d2, _NO)
     rows, cols = linear_sum_assignment(cost)
     return [(int(r), int(c)) for r, c in zip(rows, cols) if cost[r, c] < _NO]

@@ -119,6 +119,11 @@ class _ColumnStateFilter:
     def cov(self):
         return self.kf.P.copy()
 
+    def state_view(self):
+        """(mean, cov) as views of the filter's own arrays, for a tracker to gather into
+        its tables without copying twice (not to be written to)."""
+        return self.kf.x[:, 0], self.kf.P
+
 
 class EKFFilter(_ColumnStateFilter):
     """filterpy ExtendedKalmanFilter with the range/bearing Jacobian and a wrapped bearing
@@ -179,6 +184,10 @@ class UKFFilter:
     @property
     def cov(self):
         return self.kf.P.copy()
+
+    def state_view(self):
+        """(mean, cov) as views of the filter's own arrays (not to be written to)."""
+        return np.asarray(self.kf.x).reshape(-1), self.kf.P
 
 
 class ConvertedKFFilter(_ColumnStateFilter):

@@ -12,7 +12,7 @@ import numpy as np
 from scipy.stats import chi2
 
 from papf.core.validation import check_positive_integer
-from papf.tracking.measurements import converted_covariance, polar_to_cartesian
+from papf.tracking.measurements import point_converted
 
 
 @dataclass
@@ -33,8 +33,7 @@ class Track:
 def detection_state(model, z, R, pose):
     """(x0, P0) of a track started from one detection: the converted position and
     covariance J R Jᵀ (:mod:`papf.tracking.measurements`)."""
-    point = polar_to_cartesian(z, pose)[0]
-    return model.initial(point, converted_covariance(z, R, pose)[0])
+    return model.initial(*point_converted(z, R, pose))
 
 
 @dataclass(frozen=True)

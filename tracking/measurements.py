@@ -79,6 +79,23 @@ def converted_covariance(z, R, pose):
     return J @ R @ np.swapaxes(J, -1, -2)
 
 
+def point_converted(z, R, pose) -> tuple[np.ndarray, np.ndarray]:
+    """One detection (r, b) as (position (2,), J R Jᵀ (2, 2)) in scalar arithmetic: the
+    per-detection form of :func:`polar_to_cartesian` and :func:`converted_covariance`
+    (a track started from one detection)."""
+    r, b = float(z[0]), float(z[1])
+    angle = b + pose[2]
+    c, s = math.cos(angle), math.sin(angle)
+    point = np.array([pose[0] + r * c, pose[1] + r * s])
+    rr = max(r, MIN_RANGE)
+    j00, j01, j10, j11 = c, -rr * s, s, rr * c
+    r00, r01, r10, r11 = R[0, 0], R[0, 1], R[1, 0], R[1, 1]
+    a00, a01 = j00 * r00 + j01 * r10, j00 * r01 + j01 * r11  # J R
+    a10, a11 = j10 * r00 + j11 * r10, j10 * r01 + j11 * r11
+    return point, np.array([[a00 * j00 + a01 * j01, a00 * j10 + a01 * j11],
+                            [a10 * j00 + a11 * j01, a10 * j10 + a11 * j11]])
+
+
 def measurement_residual(a, b):
     """a − b for (r, b) rows, the bearing wrapped: shapes (2,) or (k, 2) (the UKF's
     ``residual_z``, which it also applies to all sigma points at once)."""

@@ -6,11 +6,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import ndtr
 
 from papf.core.angles import wrap_angle
 from papf.core.sensor import Sensor
 from papf.core.validation import check_positive
+from papf.tracking.gating import view_probabilities
 from papf.tracking.measurements import range_bearing
 
 
@@ -50,18 +50,7 @@ class Scan:
     def view_probability(self, means, covs) -> np.ndarray:
         """The probability that each track's obstacle, N(mean, cov) (n, 2), (n, 2, 2), lies in
         the coverage, from the normal along the line of sight (range) and across it (angle)."""
-        means = np.asarray(means, float).reshape(-1, 2)
-        d = means - self.pose[:2]
-        r = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)
-        u = d / r[:, None]
-        radial = np.sqrt(np.maximum(np.einsum("ni,nij,nj->n", u, covs, u), 1e-18))
-        inside = ndtr((self.max_range - r) / radial)
-        if self.field_of_view < 2 * math.pi:
-            v = np.stack([-u[:, 1], u[:, 0]], axis=-1)
-            across = np.sqrt(np.maximum(np.einsum("ni,nij,nj->n", v, covs, v), 1e-18)) / r
-            off = np.abs(wrap_angle(np.arctan2(d[:, 1], d[:, 0]) - self.pose[2]))
-            inside = inside * ndtr((0.5 * self.field_of_view - off) / across)
-        return inside
+        return view_probabilities(means, covs, self.pose, self.max_range, self.field_of_view)  # compiled
 
     def in_view(self, positions, margins=None) -> np.ndarray:
         """Whether each of the (n, 2) positions is inside the sensor's range and field of
@@ -83,23 +72,34 @@ def check_update(time, sensor_pose, scan) -> None:
     and, when there is a scan, a well-formed one (a ValueError naming the defect)."""
     if isinstance(time, bool) or not isinstance(time, (int, float, np.floating, np.integer)) or not math.isfinite(time):
         raise ValueError(f"tracker time must be a finite number of seconds, got {time!r}")
-    pose = np.asarray(sensor_pose, dtype=float)
-    if pose.shape != (3,) or not np.all(np.isfinite(pose)):
+    if not _finite_pose(sensor_pose):
         raise ValueError(f"sensor pose must be three finite numbers (x, y, heading), got {sensor_pose!r}")
     if scan is None:
         return
-    z = np.asarray(scan.z, dtype=float)
+    z = scan.z if isinstance(scan.z, np.ndarray) and scan.z.dtype == float else np.asarray(scan.z, dtype=float)
     if z.ndim != 2 or z.shape[1] != 2:
         raise ValueError(f"scan.z must be (m, 2) ranges and bearings, got shape {z.shape}")
     origin = np.asarray(scan.origin)
     if origin.shape != (z.shape[0],):
         raise ValueError(f"scan.origin must hold one entry per detection ({z.shape[0]}), got shape {origin.shape}")
     R = np.asarray(scan.R, dtype=float)
-    if R.shape != (2, 2) or not np.all(np.isfinite(R)) or R[0, 0] <= 0 or R[1, 1] <= 0:
+    if R.shape != (2, 2) or not _finite(R[0, 0], R[0, 1], R[1, 0], R[1, 1]) or R[0, 0] <= 0 or R[1, 1] <= 0:
         raise ValueError(f"scan.R must be a finite (2, 2) noise covariance with positive variances, got {scan.R!r}")
-    scan_pose = np.asarray(scan.pose, dtype=float)
-    if scan_pose.shape != (3,) or not np.all(np.isfinite(scan_pose)):
+    if not _finite_pose(scan.pose):
         raise ValueError(f"scan.pose must be three finite numbers (x, y, heading), got {scan.pose!r}")
+
+
+def _finite(*values) -> bool:
+    return all(math.isfinite(v) for v in values)
+
+
+def _finite_pose(pose) -> bool:
+    """Whether ``pose`` is three finite numbers (checked in scalar arithmetic: once a step)."""
+    try:
+        pose = np.asarray(pose, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return pose.shape == (3,) and _finite(pose[0], pose[1], pose[2])
 
 
 @dataclass(frozen=True)

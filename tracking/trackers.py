@@ -15,6 +15,7 @@ from papf.core.tracker import Tracker
 from papf.tracking.association import GNNAssociator
 from papf.tracking.estimates import EstimateSet
 from papf.tracking.filters import FILTERS
+from papf.tracking.gating import surely_in_view
 from papf.tracking.management import (
     INITIATORS,
     MissDeletion,
@@ -198,8 +199,7 @@ class KalmanTracker(Tracker):
         self.dropped_measurements += int((~valid).sum())  # NaN/inf, or at zero range (no bearing)
         z, origin = z[valid], np.asarray(scan.origin)[valid]
         pose = np.asarray(scan.pose, float)
-        means = np.array([t.filter.mean[:2] for t in self._tracks]).reshape(-1, 2)
-        covs = np.array([t.filter.cov[:2, :2] for t in self._tracks]).reshape(-1, 2, 2)
+        means, covs, _, _ = self._gather()
         # A track's misses are counted only when its obstacle is surely in view: the predicted
         # mean inside the coverage by three standard deviations of its major axis (capped at
         # 15 % of the range), so that an obstacle behind the vehicle or beyond its range is
@@ -207,11 +207,7 @@ class KalmanTracker(Tracker):
         # so that a track whose own covariance puts its margin outside the coverage stays
         # associable (with in_view_only, the rule before issue 12, a track is associated only
         # when surely in view).
-        # the largest eigenvalue of each 2x2 position covariance, in closed form
-        half_trace = 0.5 * (covs[:, 0, 0] + covs[:, 1, 1])
-        major = half_trace + np.sqrt(np.maximum(half_trace**2 - (covs[:, 0, 0] * covs[:, 1, 1] - covs[:, 0, 1] * covs[:, 1, 0]), 0.0))
-        margins = np.minimum(3.0 * np.sqrt(major), 0.15 * scan.max_range)
-        in_view = scan.in_view(means, margins) if len(means) else np.zeros(0, bool)
+        in_view = surely_in_view(means, covs, pose, scan.max_range, scan.field_of_view, sigmas=3.0, cap=0.15)
         eligible = in_view if self.in_view_only else None
         # (confirmed_first) confirmed tracks first: a tentative track started from an outlier of
         # a confirmed one must not take that track's later detections (its broad P0 makes it
@@ -274,21 +270,29 @@ class KalmanTracker(Tracker):
         self._tracks = [track for track in self._tracks
                         if (self.deletion.keep(track) if track.confirmed else self.confirmation.keep(track))]
 
+    def _gather(self):
+        """The tracks' position means (n, 2) and covariances (n, 2, 2), and their full
+        states (n, dim) and covariances (n, dim, dim), each gathered once."""
+        dim = self._motion.dim
+        views = [t.filter.state_view() for t in self._tracks]
+        states = np.array([x for x, _ in views], float).reshape(-1, dim)
+        covs = np.array([P for _, P in views], float).reshape(-1, dim, dim)
+        return states[:, :2], covs[:, :2, :2], states, covs
+
     def estimates(self) -> EstimateSet:
         tracks = self._tracks
-        means = [t.filter.mean for t in tracks]
-        covs = [t.filter.cov for t in tracks]
+        means, covs, states, state_covs = self._gather()
         velocity = self._motion.has_velocity
         return EstimateSet(
             np.array([t.track_id for t in tracks], int),
-            np.array([m[:2] for m in means], float).reshape(-1, 2),
-            np.array([c[:2, :2] for c in covs], float).reshape(-1, 2, 2),
+            np.ascontiguousarray(means),
+            np.ascontiguousarray(covs),
             np.array([t.confirmed for t in tracks], bool),
             np.array([t.last_update for t in tracks], float),
             labels=np.array([t.label for t in tracks], int),
-            velocities=np.array([m[2:4] for m in means], float).reshape(-1, 2) if velocity else None,
-            velocity_covs=np.array([c[2:4, 2:4] for c in covs], float).reshape(-1, 2, 2) if velocity else None,
-            cross_covs=np.array([c[:2, 2:4] for c in covs], float).reshape(-1, 2, 2) if velocity else None,
+            velocities=np.ascontiguousarray(states[:, 2:4]) if velocity else None,
+            velocity_covs=np.ascontiguousarray(state_covs[:, 2:4, 2:4]) if velocity else None,
+            cross_covs=np.ascontiguousarray(state_covs[:, :2, 2:4]) if velocity else None,
         )
 
     def diagnostics(self) -> dict:
