@@ -28,13 +28,13 @@ from __future__ import annotations
 import math
 from functools import lru_cache
 
+import numba
 import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 RESOLUTION = 0.5  # lattice spacing [m]
 MAX_NODES = 40_000  # a larger world gets a coarser lattice
-_MOVES = [(1, 0), (0, 1), (1, 1), (1, -1), (2, 1), (1, 2), (2, -1), (1, -2)]  # each edge once
 
 NAMES = ("shortest_safe_path_m", "shortest_path_m", "detour_ratio", "narrowest_gap_rs", "obstacle_density",
          "feasible")
@@ -49,23 +49,38 @@ def _lattice(start, goal, positions, margin, resolution):
     return xs, ys, h
 
 
+@numba.njit(cache=True)
+def _graph(free, index, h, n):
+    """(data, indices, indptr) of the lattice graph between free nodes in CSR form, each edge
+    once, from the lower node index to the higher, the columns of each row in increasing
+    order (the canonical form ``csr_matrix`` gives a COO list of these edges)."""
+    nx, ny = free.shape
+    # the moves in the order of the node they reach (row-major offset dx * ny + dy)
+    moves = ((0, 1), (1, -2), (1, -1), (1, 0), (1, 1), (1, 2), (2, -1), (2, 1))
+    data = np.empty(8 * n)
+    indices = np.empty(8 * n, np.int32)
+    indptr = np.zeros(n + 1, np.int32)
+    k = 0
+    for i in range(nx):
+        for j in range(ny):
+            if not free[i, j]:
+                continue
+            for dx, dy in moves:
+                a, b = i + dx, j + dy
+                if a < nx and 0 <= b < ny and free[a, b]:
+                    data[k] = h * math.hypot(dx, dy)
+                    indices[k] = index[a, b]
+                    k += 1
+            indptr[index[i, j] + 1] = k
+    return data[:k], indices[:k], indptr
+
+
 def _shortest(free, xs, ys, h, start, goal):
     """(length, path points (k, 2)) of the shortest path over free nodes, or (nan, None)."""
-    nx, ny = free.shape
     index = np.full(free.shape, -1)
     index[free] = np.arange(int(free.sum()))
-    rows, cols, weights = [], [], []
-    for dx, dy in _MOVES:
-        a = free[max(0, -dx):nx - max(0, dx), max(0, -dy):ny - max(0, dy)]
-        b = free[max(0, dx):nx - max(0, -dx) or None, max(0, dy):ny - max(0, -dy) or None]
-        both = a & b
-        ia = index[max(0, -dx):nx - max(0, dx), max(0, -dy):ny - max(0, dy)][both]
-        ib = index[max(0, dx):nx - max(0, -dx) or None, max(0, dy):ny - max(0, -dy) or None][both]
-        rows.append(ia)
-        cols.append(ib)
-        weights.append(np.full(ia.shape, h * math.hypot(dx, dy)))
     n = int(free.sum())
-    graph = csr_matrix((np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+    graph = csr_matrix(_graph(free, index, float(h), n), shape=(n, n))
     s = (int(round((start[0] - xs[0]) / h)), int(round((start[1] - ys[0]) / h)))
     g = (int(round((goal[0] - xs[0]) / h)), int(round((goal[1] - ys[0]) / h)))
     if index[s] < 0 or index[g] < 0:
@@ -87,30 +102,56 @@ def _shortest(free, xs, ys, h, start, goal):
     return length, points
 
 
-def _smooth(points, free, step, batch=8):
+@numba.njit(cache=True)
+def _free_point(x, y, positions, clear, collision, start, goal, end_radius):
+    """Whether (x, y) is farther than ``clear`` from every obstacle centre, or, within
+    ``end_radius`` of the start or the goal, farther than ``collision``."""
+    c = np.inf
+    for k in range(positions.shape[0]):
+        c = min(c, math.hypot(x - positions[k, 0], y - positions[k, 1]))
+    if c > clear:
+        return True
+    near_end = (math.hypot(x - start[0], y - start[1]) <= end_radius) or (math.hypot(x - goal[0], y - goal[1]) <= end_radius)
+    return near_end and c > collision
+
+
+@numba.njit(cache=True)
+def _smooth(points, step, positions, clear, collision, start, goal, end_radius):
     """The path pulled straight: from each kept point, on to the farthest later point whose
-    segment is free at every ``step`` along it (``free``: (k, 2) points → (k,) bool). The
-    candidates are checked farthest first, ``batch`` segments to one call of ``free``."""
-    kept, i, last = [points[0]], 0, len(points) - 1
+    segment is free (:func:`_free_point`) at every ``step`` along it (the segment's samples
+    those of ``np.linspace(0, 1, n)``, n = ceil(length / step) + 1, at least 2)."""
+    last = points.shape[0] - 1
+    kept = [0]
+    i = 0
     while i < last:
+        ax, ay = points[i, 0], points[i, 1]
         j = i + 1  # the next point is always reachable (a lattice edge)
-        a = points[i]
-        for top in range(last, i + 1, -batch):
-            ends = np.arange(top, max(i + 1, top - batch), -1)
-            lengths = np.hypot(points[ends, 0] - a[0], points[ends, 1] - a[1])
-            sizes = np.maximum(2, np.ceil(lengths / step).astype(int) + 1)
-            offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-            index = np.arange(int(sizes.sum())) - np.repeat(offsets, sizes)
-            t = index * np.repeat(1.0 / (sizes - 1), sizes)  # np.linspace(0, 1, n) of each segment
-            t[offsets + sizes - 1] = 1.0
-            samples = a + t[:, None] * (np.repeat(points[ends], sizes, axis=0) - a)
-            clear = np.logical_and.reduceat(free(samples), offsets)
-            if clear.any():
-                j = int(ends[np.flatnonzero(clear)[0]])
+        for end in range(last, i + 1, -1):
+            bx, by = points[end, 0], points[end, 1]
+            size = max(2, int(math.ceil(math.hypot(bx - ax, by - ay) / step)) + 1)
+            inverse = 1.0 / (size - 1)
+            clear_segment = True
+            for s in range(size):
+                t = 1.0 if s == size - 1 else s * inverse
+                if not _free_point(ax + t * (bx - ax), ay + t * (by - ay), positions, clear, collision, start, goal,
+                                   end_radius):
+                    clear_segment = False
+                    break
+            if clear_segment:
+                j = end
                 break
-        kept.append(points[j])
+        kept.append(j)
         i = j
-    kept = np.array(kept)
+    out = np.empty((len(kept), 2))
+    for k in range(len(kept)):
+        out[k, 0], out[k, 1] = points[kept[k], 0], points[kept[k], 1]
+    return out
+
+
+def _pulled(points, step, positions, clear, collision, start, goal, end_radius):
+    """(length, points) of the path pulled straight (:func:`_smooth`)."""
+    kept = _smooth(np.ascontiguousarray(points, float), float(step), positions, float(clear), float(collision),
+                   start, goal, float(end_radius))
     return float(np.sum(np.hypot(*np.diff(kept, axis=0).T))), kept
 
 
@@ -138,11 +179,36 @@ def narrowest_gap(path, positions, danger_radius) -> float:
     return float(gaps[crossed].min()) if crossed.any() else float("nan")
 
 
-def _clearance(x, y, positions) -> np.ndarray:
-    """The distance from each point (x, y arrays of one shape) to the nearest obstacle centre."""
-    if not len(positions):
-        return np.full(np.shape(x), np.inf)
-    return np.min(np.hypot(x[..., None] - positions[:, 0], y[..., None] - positions[:, 1]), axis=-1)
+@numba.njit(cache=True)
+def _grid(xs, ys, positions, start, goal, danger_radius, collision_radius, u, straight):
+    """Over the lattice: (safe_free, collision_free) masks, and of the corridor within
+    2 R_s of the straight line from start to goal (direction ``u``) its node count and how
+    many of them lie within R_s of an obstacle centre.
+
+    A node is collision-free farther than the collision radius from every centre, and safe
+    farther than R_s, or within R_s of the start or goal and collision-free."""
+    nx, ny = xs.shape[0], ys.shape[0]
+    safe_free = np.empty((nx, ny), np.bool_)
+    collision_free = np.empty((nx, ny), np.bool_)
+    corridor = crowded = 0
+    for i in range(nx):
+        x = xs[i]
+        for j in range(ny):
+            y = ys[j]
+            c = np.inf
+            for k in range(positions.shape[0]):
+                c = min(c, math.hypot(x - positions[k, 0], y - positions[k, 1]))
+            near_end = (math.hypot(x - start[0], y - start[1]) <= danger_radius) or \
+                (math.hypot(x - goal[0], y - goal[1]) <= danger_radius)
+            collision_free[i, j] = c > collision_radius
+            safe_free[i, j] = (c > danger_radius) or (near_end and c > collision_radius)
+            along = (x - start[0]) * u[0] + (y - start[1]) * u[1]
+            across = abs(-(x - start[0]) * u[1] + (y - start[1]) * u[0])
+            if along >= 0 and along <= straight and across <= 2 * danger_radius:
+                corridor += 1
+                if c <= danger_radius:
+                    crowded += 1
+    return safe_free, collision_free, corridor, crowded
 
 
 def world_descriptors(start, goal, positions, danger_radius, collision_radius, resolution=RESOLUTION) -> dict:
@@ -150,34 +216,20 @@ def world_descriptors(start, goal, positions, danger_radius, collision_radius, r
     start, goal = np.asarray(start, float), np.asarray(goal, float)
     positions = np.asarray(positions, float).reshape(-1, 2)
     xs, ys, h = _lattice(start, goal, positions, danger_radius + 2.0, resolution)
-    X, Y = np.meshgrid(xs, ys, indexing="ij")
-    clearance = _clearance(X, Y, positions)
-    near_ends = (np.hypot(X - start[0], Y - start[1]) <= danger_radius) | (np.hypot(X - goal[0], Y - goal[1]) <= danger_radius)
-    collision_free = clearance > collision_radius
-    safe_free = (clearance > danger_radius) | (near_ends & collision_free)
+    straight = float(np.hypot(*(goal - start)))
+    u = (goal - start) / max(straight, 1e-12)
+    safe_free, collision_free, corridor, crowded = _grid(xs, ys, positions, start, goal, float(danger_radius),
+                                                         float(collision_radius), u, straight)
     safe, safe_path = _shortest(safe_free, xs, ys, h, start, goal)
     short, short_path = _shortest(collision_free, xs, ys, h, start, goal)
 
-    def point_clearance(points):
-        return _clearance(points[:, 0], points[:, 1], positions)
-
-    def safe_point(points):
-        c = point_clearance(points)
-        ends = ((np.hypot(points[:, 0] - start[0], points[:, 1] - start[1]) <= danger_radius)
-                | (np.hypot(points[:, 0] - goal[0], points[:, 1] - goal[1]) <= danger_radius))
-        return (c > danger_radius) | (ends & (c > collision_radius))
-
-    if safe_path is not None:
-        safe, safe_path = _smooth(safe_path, safe_point, 0.5 * h)
+    if safe_path is not None:  # (within R_s of the start or goal, the collision radius is the clearance)
+        safe, safe_path = _pulled(safe_path, 0.5 * h, positions, danger_radius, collision_radius, start, goal,
+                                  danger_radius)
     if short_path is not None:
-        short, short_path = _smooth(short_path, lambda p: point_clearance(p) > collision_radius, 0.5 * h)
-    straight = float(np.hypot(*(goal - start)))
-    # the corridor within 2 R_s of the straight line
-    u = (goal - start) / max(straight, 1e-12)
-    along = (X - start[0]) * u[0] + (Y - start[1]) * u[1]
-    across = np.abs(-(X - start[0]) * u[1] + (Y - start[1]) * u[0])
-    corridor = (along >= 0) & (along <= straight) & (across <= 2 * danger_radius)
-    density = float(np.mean(clearance[corridor] <= danger_radius)) if corridor.any() else float("nan")
+        short, short_path = _pulled(short_path, 0.5 * h, positions, collision_radius, collision_radius, start, goal,
+                                    -1.0)
+    density = crowded / corridor if corridor else float("nan")
     path = safe_path if safe_path is not None else short_path
     gap = narrowest_gap(path, positions, danger_radius) if path is not None else float("nan")
     return {"shortest_safe_path_m": safe, "shortest_path_m": short,
