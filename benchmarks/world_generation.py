@@ -4,8 +4,8 @@ For each scenario family (its defaults, and a crowded or narrow variant), 10 wor
 time to draw the world and to compute its descriptors (uncached; the runner computes them
 once per world and process, and every planner and tracker of a replicate shares them),
 beside one PAPF episode on that world with the paper's oracle and one with the EKF, in the
-same process. Prints the medians and the ratio (world / episode); the issue's target is
-at most 5 %. Then the lattice's accuracy: the shortest safe path of ten worlds of 16
+same process. Prints the medians, their ratio (world / episode) and the largest ratio of one
+world to its own oracle episode; the issue's target is at most 5 %. Then the lattice's accuracy: the shortest safe path of ten worlds of 16
 obstacles on the default 0.5 m lattice against a 0.25 m one.
 
 Run: ``.venv/bin/python benchmarks/world_generation.py`` (about 3 minutes).
@@ -30,7 +30,7 @@ CASES = [("random-static", {}), ("random-static", {"obstacles": 30, "min_separat
 
 def main(worlds=10):
     print("family (parameters)                              world + descriptors   oracle episode   EKF episode"
-          "   world/oracle  world/EKF")
+          "   world/oracle  world/EKF  worst world/oracle")
     for name, params in CASES:
         family = make_family(name, **params)
         made, oracle, ekf = [], [], []
@@ -46,7 +46,9 @@ def main(worlds=10):
                 times.append(time.perf_counter() - start)
         w, o, e = (float(np.median(v)) for v in (made, oracle, ekf))
         label = f"{name} {params}" if params else name
-        print(f"{label:<48s} {w * 1e3:10.1f} ms {o * 1e3:13.1f} ms {e * 1e3:11.0f} ms {w / o:12.1%} {w / e:10.1%}")
+        worst = max(a / b for a, b in zip(made, oracle))  # the world whose own episode it costs most beside
+        print(f"{label:<48s} {w * 1e3:10.1f} ms {o * 1e3:13.1f} ms {e * 1e3:11.0f} ms {w / o:12.1%} {w / e:10.1%} "
+              f"{worst:12.1%}")
     family = make_family("random-static", obstacles=16)
     worst = 0.0
     for seed in range(10):

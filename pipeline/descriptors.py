@@ -2,8 +2,9 @@
 
 On a square lattice over the world (``resolution`` m, 16-connected: the 8 neighbours and
 the knight's moves), a node is free when it lies farther than a clearance from every true
-obstacle centre, and :func:`scipy.sparse.csgraph.dijkstra` finds the shortest free path
-from the start to the goal; the path is then pulled straight (each point joined to the
+obstacle centre, and A* (compiled, guided by the straight distance to the goal: it returns
+a path as short as Dijkstra's on the lattice, visiting a band around it instead of the whole
+lattice) finds the shortest free path from the start to the goal; the path is then pulled straight (each point joined to the
 farthest later point in free line of sight, as any-angle planners do), so that its length
 is not the lattice's (up to 2.7 % longer in some directions). Computed per world, from the obstacles' positions at t = 0:
 
@@ -30,8 +31,6 @@ from functools import lru_cache
 
 import numba
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
 
 RESOLUTION = 0.5  # lattice spacing [m]
 MAX_NODES = 40_000  # a larger world gets a coarser lattice
@@ -49,52 +48,102 @@ def _lattice(start, goal, positions, margin, resolution):
     return xs, ys, h
 
 
+_MOVES = np.array([(dx, dy) for dx in range(-2, 3) for dy in range(-2, 3)
+                   if max(abs(dx), abs(dy)) == 1 or abs(dx * dy) == 2], np.int64)  # 16: 8 neighbours, 8 knight's moves
+
+
 @numba.njit(cache=True)
-def _graph(free, index, h, n):
-    """(data, indices, indptr) of the lattice graph between free nodes in CSR form, each edge
-    once, from the lower node index to the higher, the columns of each row in increasing
-    order (the canonical form ``csr_matrix`` gives a COO list of these edges)."""
-    nx, ny = free.shape
-    # the moves in the order of the node they reach (row-major offset dx * ny + dy)
-    moves = ((0, 1), (1, -2), (1, -1), (1, 0), (1, 1), (1, 2), (2, -1), (2, 1))
-    data = np.empty(8 * n)
-    indices = np.empty(8 * n, np.int32)
-    indptr = np.zeros(n + 1, np.int32)
+def _push(heap_f, heap_n, size, f, node):
+    """Push (f, node) onto the binary heap held in heap_f/heap_n[:size]; the new size."""
+    k = size
+    heap_f[k], heap_n[k] = f, node
+    while k > 0:
+        parent = (k - 1) // 2
+        if heap_f[parent] <= heap_f[k]:
+            break
+        heap_f[parent], heap_f[k] = heap_f[k], heap_f[parent]
+        heap_n[parent], heap_n[k] = heap_n[k], heap_n[parent]
+        k = parent
+    return size + 1
+
+
+@numba.njit(cache=True)
+def _pop(heap_f, heap_n, size):
+    """(node, new size): the heap's least entry, removed."""
+    node = heap_n[0]
+    size -= 1
+    heap_f[0], heap_n[0] = heap_f[size], heap_n[size]
     k = 0
-    for i in range(nx):
-        for j in range(ny):
-            if not free[i, j]:
-                continue
-            for dx, dy in moves:
-                a, b = i + dx, j + dy
-                if a < nx and 0 <= b < ny and free[a, b]:
-                    data[k] = h * math.hypot(dx, dy)
-                    indices[k] = index[a, b]
-                    k += 1
-            indptr[index[i, j] + 1] = k
-    return data[:k], indices[:k], indptr
+    while True:
+        left, right, least = 2 * k + 1, 2 * k + 2, k
+        if left < size and heap_f[left] < heap_f[least]:
+            least = left
+        if right < size and heap_f[right] < heap_f[least]:
+            least = right
+        if least == k:
+            break
+        heap_f[least], heap_f[k] = heap_f[k], heap_f[least]
+        heap_n[least], heap_n[k] = heap_n[k], heap_n[least]
+        k = least
+    return node, size
+
+
+@numba.njit(cache=True)
+def _astar(free, h, si, sj, gi, gj):
+    """The lattice nodes (k, 2) of a shortest path over free nodes from (si, sj) to (gi, gj)
+    (A* guided by the straight distance to the goal, admissible and consistent on a lattice
+    whose edges are straight segments), or an empty array when the goal is unreachable."""
+    nx, ny = free.shape
+    n = nx * ny
+    cost = np.full(n, np.inf)
+    parent = np.full(n, -1, np.int64)
+    done = np.zeros(n, np.bool_)
+    capacity = 16 * n + 1  # a node is pushed at most once per edge into it
+    heap_f, heap_n = np.empty(capacity), np.empty(capacity, np.int64)
+    start, goal = si * ny + sj, gi * ny + gj
+    cost[start] = 0.0
+    size = _push(heap_f, heap_n, 0, h * math.hypot(si - gi, sj - gj), start)
+    while size > 0:
+        node, size = _pop(heap_f, heap_n, size)
+        if done[node]:
+            continue
+        done[node] = True
+        if node == goal:
+            break
+        i, j = node // ny, node % ny
+        for m in range(_MOVES.shape[0]):
+            a, b = i + _MOVES[m, 0], j + _MOVES[m, 1]
+            if 0 <= a < nx and 0 <= b < ny and free[a, b]:
+                other = a * ny + b
+                if done[other]:
+                    continue
+                c = cost[node] + h * math.hypot(_MOVES[m, 0], _MOVES[m, 1])
+                if c < cost[other]:
+                    cost[other], parent[other] = c, node
+                    size = _push(heap_f, heap_n, size, c + h * math.hypot(a - gi, b - gj), other)
+    if not done[goal]:
+        return np.empty((0, 2), np.int64)
+    k, node = 0, goal
+    while node >= 0:
+        k += 1
+        node = parent[node]
+    path = np.empty((k, 2), np.int64)
+    node = goal
+    for m in range(k - 1, -1, -1):
+        path[m, 0], path[m, 1] = node // ny, node % ny
+        node = parent[node]
+    return path
 
 
 def _shortest(free, xs, ys, h, start, goal):
     """(length, path points (k, 2)) of the shortest path over free nodes, or (nan, None)."""
-    index = np.full(free.shape, -1)
-    index[free] = np.arange(int(free.sum()))
-    n = int(free.sum())
-    graph = csr_matrix(_graph(free, index, float(h), n), shape=(n, n))
     s = (int(round((start[0] - xs[0]) / h)), int(round((start[1] - ys[0]) / h)))
     g = (int(round((goal[0] - xs[0]) / h)), int(round((goal[1] - ys[0]) / h)))
-    if index[s] < 0 or index[g] < 0:
+    if not (free[s] and free[g]):
         return float("nan"), None
-    dist, pred = dijkstra(graph, directed=False, indices=index[s], return_predecessors=True)
-    d = dist[index[g]]
-    if not np.isfinite(d):
+    path = _astar(free, float(h), s[0], s[1], g[0], g[1])
+    if not len(path):
         return float("nan"), None
-    coords = np.argwhere(free)
-    path, node = [], index[g]
-    while node >= 0:
-        path.append(coords[node])
-        node = pred[node]
-    path = np.array(path[::-1], float)
     points = np.column_stack([xs[0] + h * path[:, 0], ys[0] + h * path[:, 1]])
     # the lattice's snapping of start and goal: the exact ends replace the nearest nodes
     points[0], points[-1] = start, goal
@@ -105,14 +154,19 @@ def _shortest(free, xs, ys, h, start, goal):
 @numba.njit(cache=True)
 def _free_point(x, y, positions, clear, collision, start, goal, end_radius):
     """Whether (x, y) is farther than ``clear`` from every obstacle centre, or, within
-    ``end_radius`` of the start or the goal, farther than ``collision``."""
-    c = np.inf
+    ``end_radius`` of the start or the goal, farther than ``collision`` (in squared
+    distances)."""
+    c2 = np.inf
     for k in range(positions.shape[0]):
-        c = min(c, math.hypot(x - positions[k, 0], y - positions[k, 1]))
-    if c > clear:
+        dx, dy = x - positions[k, 0], y - positions[k, 1]
+        c2 = min(c2, dx * dx + dy * dy)
+    if c2 > clear * clear:
         return True
-    near_end = (math.hypot(x - start[0], y - start[1]) <= end_radius) or (math.hypot(x - goal[0], y - goal[1]) <= end_radius)
-    return near_end and c > collision
+    if end_radius < 0:
+        return False
+    e2 = end_radius * end_radius
+    sx, sy, gx, gy = x - start[0], y - start[1], x - goal[0], y - goal[1]
+    return (sx * sx + sy * sy <= e2 or gx * gx + gy * gy <= e2) and c2 > collision * collision
 
 
 @numba.njit(cache=True)
@@ -191,22 +245,24 @@ def _grid(xs, ys, positions, start, goal, danger_radius, collision_radius, u, st
     safe_free = np.empty((nx, ny), np.bool_)
     collision_free = np.empty((nx, ny), np.bool_)
     corridor = crowded = 0
+    danger2, collision2 = danger_radius * danger_radius, collision_radius * collision_radius
     for i in range(nx):
         x = xs[i]
         for j in range(ny):
             y = ys[j]
-            c = np.inf
+            c2 = np.inf  # the squared distance to the nearest centre
             for k in range(positions.shape[0]):
-                c = min(c, math.hypot(x - positions[k, 0], y - positions[k, 1]))
-            near_end = (math.hypot(x - start[0], y - start[1]) <= danger_radius) or \
-                (math.hypot(x - goal[0], y - goal[1]) <= danger_radius)
-            collision_free[i, j] = c > collision_radius
-            safe_free[i, j] = (c > danger_radius) or (near_end and c > collision_radius)
-            along = (x - start[0]) * u[0] + (y - start[1]) * u[1]
-            across = abs(-(x - start[0]) * u[1] + (y - start[1]) * u[0])
+                dx, dy = x - positions[k, 0], y - positions[k, 1]
+                c2 = min(c2, dx * dx + dy * dy)
+            sx, sy, gx, gy = x - start[0], y - start[1], x - goal[0], y - goal[1]
+            near_end = sx * sx + sy * sy <= danger2 or gx * gx + gy * gy <= danger2
+            collision_free[i, j] = c2 > collision2
+            safe_free[i, j] = c2 > danger2 or (near_end and c2 > collision2)
+            along = sx * u[0] + sy * u[1]
+            across = abs(-sx * u[1] + sy * u[0])
             if along >= 0 and along <= straight and across <= 2 * danger_radius:
                 corridor += 1
-                if c <= danger_radius:
+                if c2 <= danger2:
                     crowded += 1
     return safe_free, collision_free, corridor, crowded
 

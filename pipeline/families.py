@@ -125,17 +125,17 @@ class _Family:
 
 def _place(rng, n, box, separation, taken=()) -> list[np.ndarray]:
     """n points uniform in ``box`` ((x0, x1), (y0, y1)), each ``separation`` from the others."""
-    points = [np.asarray(p, float) for p in taken]
+    points = [(float(q[0]), float(q[1])) for q in taken]
     new = []
     for _ in range(n):
         for _ in range(ATTEMPTS):
-            p = np.array([rng.uniform(*box[0]), rng.uniform(*box[1])])
-            if all(math.hypot(*(p - q)) >= separation for q in points):
+            x, y = rng.uniform(*box[0]), rng.uniform(*box[1])
+            if all(math.hypot(x - qx, y - qy) >= separation for qx, qy in points):
                 break
         else:
             raise ValueError(f"could not place {n} obstacles {separation:g} m apart in {box} in {ATTEMPTS} attempts")
-        points.append(p)
-        new.append(p)
+        points.append((x, y))
+        new.append(np.array([x, y]))
     return new
 
 

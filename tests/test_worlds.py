@@ -207,3 +207,35 @@ def test_grid_summary_prints_the_difficulty_table_and_refuses_an_unknown_descrip
     bad = run_cli("grid", "summary", str(tmp_path), "--difficulty", "hardness")
     assert bad.returncode == 2 and "unknown descriptor 'hardness'" in bad.stderr
     assert len(bad.stderr.strip().splitlines()) == 1 and "Traceback" not in bad.stderr
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_the_lattice_search_is_as_short_as_scipy_dijkstra(seed):
+    """A* over the 16-connected lattice against scipy.sparse.csgraph.dijkstra on the same
+    lattice: the same reachability and the same length (the path itself may differ in ties)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    from papf.pipeline.descriptors import _MOVES, _astar
+
+    rng = np.random.default_rng(seed)
+    nx, ny, h = int(rng.integers(5, 40)), int(rng.integers(5, 40)), float(rng.uniform(0.1, 1.0))
+    free = rng.random((nx, ny)) > rng.uniform(0.1, 0.45)
+    s, g = (0, int(rng.integers(ny))), (nx - 1, int(rng.integers(ny)))
+    free[s] = free[g] = True
+    rows, cols, weights = [], [], []
+    for i, j in np.argwhere(free):
+        for dx, dy in _MOVES:
+            a, b = i + dx, j + dy
+            if 0 <= a < nx and 0 <= b < ny and free[a, b]:
+                rows.append(i * ny + j), cols.append(a * ny + b), weights.append(h * np.hypot(dx, dy))
+    graph = coo_matrix((weights, (rows, cols)), shape=(nx * ny, nx * ny)).tocsr()
+    want = dijkstra(graph, indices=s[0] * ny + s[1])[g[0] * ny + g[1]]
+    path = _astar(free, h, s[0], s[1], g[0], g[1])
+    if not np.isfinite(want):
+        assert len(path) == 0
+        return
+    steps = np.diff(path, axis=0)
+    assert tuple(path[0]) == s and tuple(path[-1]) == g and free[path[:, 0], path[:, 1]].all()
+    assert all(any((d == m).all() for m in _MOVES) for d in steps)  # every step is a lattice edge
+    assert h * np.hypot(steps[:, 0], steps[:, 1]).sum() == pytest.approx(want, rel=1e-12)
