@@ -32,6 +32,8 @@ from functools import lru_cache
 import numba
 import numpy as np
 
+from papf.planning.lattice import lattice_path
+
 RESOLUTION = 0.5  # lattice spacing [m]
 MAX_NODES = 40_000  # a larger world gets a coarser lattice
 
@@ -48,100 +50,13 @@ def _lattice(start, goal, positions, margin, resolution):
     return xs, ys, h
 
 
-_MOVES = np.array([(dx, dy) for dx in range(-2, 3) for dy in range(-2, 3)
-                   if max(abs(dx), abs(dy)) == 1 or abs(dx * dy) == 2], np.int64)  # 16: 8 neighbours, 8 knight's moves
-
-
-@numba.njit(cache=True)
-def _push(heap_f, heap_n, size, f, node):
-    """Push (f, node) onto the binary heap held in heap_f/heap_n[:size]; the new size."""
-    k = size
-    heap_f[k], heap_n[k] = f, node
-    while k > 0:
-        parent = (k - 1) // 2
-        if heap_f[parent] <= heap_f[k]:
-            break
-        heap_f[parent], heap_f[k] = heap_f[k], heap_f[parent]
-        heap_n[parent], heap_n[k] = heap_n[k], heap_n[parent]
-        k = parent
-    return size + 1
-
-
-@numba.njit(cache=True)
-def _pop(heap_f, heap_n, size):
-    """(node, new size): the heap's least entry, removed."""
-    node = heap_n[0]
-    size -= 1
-    heap_f[0], heap_n[0] = heap_f[size], heap_n[size]
-    k = 0
-    while True:
-        left, right, least = 2 * k + 1, 2 * k + 2, k
-        if left < size and heap_f[left] < heap_f[least]:
-            least = left
-        if right < size and heap_f[right] < heap_f[least]:
-            least = right
-        if least == k:
-            break
-        heap_f[least], heap_f[k] = heap_f[k], heap_f[least]
-        heap_n[least], heap_n[k] = heap_n[k], heap_n[least]
-        k = least
-    return node, size
-
-
-@numba.njit(cache=True)
-def _astar(free, h, si, sj, gi, gj):
-    """The lattice nodes (k, 2) of a shortest path over free nodes from (si, sj) to (gi, gj)
-    (A* guided by the straight distance to the goal, admissible and consistent on a lattice
-    whose edges are straight segments), or an empty array when the goal is unreachable."""
-    nx, ny = free.shape
-    n = nx * ny
-    cost = np.full(n, np.inf)
-    parent = np.full(n, -1, np.int64)
-    done = np.zeros(n, np.bool_)
-    capacity = 16 * n + 1  # a node is pushed at most once per edge into it
-    heap_f, heap_n = np.empty(capacity), np.empty(capacity, np.int64)
-    start, goal = si * ny + sj, gi * ny + gj
-    cost[start] = 0.0
-    size = _push(heap_f, heap_n, 0, h * math.hypot(si - gi, sj - gj), start)
-    while size > 0:
-        node, size = _pop(heap_f, heap_n, size)
-        if done[node]:
-            continue
-        done[node] = True
-        if node == goal:
-            break
-        i, j = node // ny, node % ny
-        for m in range(_MOVES.shape[0]):
-            a, b = i + _MOVES[m, 0], j + _MOVES[m, 1]
-            if 0 <= a < nx and 0 <= b < ny and free[a, b]:
-                other = a * ny + b
-                if done[other]:
-                    continue
-                c = cost[node] + h * math.hypot(_MOVES[m, 0], _MOVES[m, 1])
-                if c < cost[other]:
-                    cost[other], parent[other] = c, node
-                    size = _push(heap_f, heap_n, size, c + h * math.hypot(a - gi, b - gj), other)
-    if not done[goal]:
-        return np.empty((0, 2), np.int64)
-    k, node = 0, goal
-    while node >= 0:
-        k += 1
-        node = parent[node]
-    path = np.empty((k, 2), np.int64)
-    node = goal
-    for m in range(k - 1, -1, -1):
-        path[m, 0], path[m, 1] = node // ny, node % ny
-        node = parent[node]
-    return path
-
-
 def _shortest(free, xs, ys, h, start, goal):
     """(length, path points (k, 2)) of the shortest path over free nodes, or (nan, None)."""
     s = (int(round((start[0] - xs[0]) / h)), int(round((start[1] - ys[0]) / h)))
     g = (int(round((goal[0] - xs[0]) / h)), int(round((goal[1] - ys[0]) / h)))
     if not (free[s] and free[g]):
         return float("nan"), None
-    path = _astar(free, float(h), s[0], s[1], g[0], g[1])
+    path = lattice_path(free, h, s, g)
     if not len(path):
         return float("nan"), None
     points = np.column_stack([xs[0] + h * path[:, 0], ys[0] + h * path[:, 1]])

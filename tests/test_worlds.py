@@ -216,7 +216,7 @@ def test_the_lattice_search_is_as_short_as_scipy_dijkstra(seed):
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import dijkstra
 
-    from papf.pipeline.descriptors import _MOVES, _astar
+    from papf.planning.lattice import MOVES as _MOVES, _astar
 
     rng = np.random.default_rng(seed)
     nx, ny, h = int(rng.integers(5, 40)), int(rng.integers(5, 40)), float(rng.uniform(0.1, 1.0))

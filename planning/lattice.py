@@ -1,0 +1,156 @@
+"""Shortest paths on a square lattice, compiled: the graph search under the world
+descriptors (:mod:`papf.pipeline.descriptors`) and the risk-bounded routes of the guided
+planner (:mod:`papf.planning.route`).
+
+The lattice is 16-connected (the 8 neighbours and the knight's moves, each edge the
+straight segment between its nodes), so a path's length on it is at most 2.7 % longer
+than the straight line in any direction; A* guided by the straight distance to the goal
+(admissible and consistent here) finds a shortest path over the free nodes visiting a
+band around it, not the whole lattice as Dijkstra does. ``tests/test_worlds.py`` checks its
+length against ``scipy.sparse.csgraph.dijkstra`` on random lattices.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+MOVES = np.array([(dx, dy) for dx in range(-2, 3) for dy in range(-2, 3)
+                   if max(abs(dx), abs(dy)) == 1 or abs(dx * dy) == 2], np.int64)  # 16: 8 neighbours, 8 knight's moves
+
+
+@numba.njit(cache=True)
+def _push(heap_f, heap_n, size, f, node):
+    """Push (f, node) onto the binary heap held in heap_f/heap_n[:size]; the new size."""
+    k = size
+    heap_f[k], heap_n[k] = f, node
+    while k > 0:
+        parent = (k - 1) // 2
+        if heap_f[parent] <= heap_f[k]:
+            break
+        heap_f[parent], heap_f[k] = heap_f[k], heap_f[parent]
+        heap_n[parent], heap_n[k] = heap_n[k], heap_n[parent]
+        k = parent
+    return size + 1
+
+
+@numba.njit(cache=True)
+def _pop(heap_f, heap_n, size):
+    """(node, new size): the heap's least entry, removed."""
+    node = heap_n[0]
+    size -= 1
+    heap_f[0], heap_n[0] = heap_f[size], heap_n[size]
+    k = 0
+    while True:
+        left, right, least = 2 * k + 1, 2 * k + 2, k
+        if left < size and heap_f[left] < heap_f[least]:
+            least = left
+        if right < size and heap_f[right] < heap_f[least]:
+            least = right
+        if least == k:
+            break
+        heap_f[least], heap_f[k] = heap_f[k], heap_f[least]
+        heap_n[least], heap_n[k] = heap_n[k], heap_n[least]
+        k = least
+    return node, size
+
+
+@numba.njit(cache=True)
+def _astar(free, h, si, sj, gi, gj):
+    """The lattice nodes (k, 2) of a shortest path over free nodes from (si, sj) to (gi, gj)
+    (A* guided by the straight distance to the goal, admissible and consistent on a lattice
+    whose edges are straight segments), or an empty array when the goal is unreachable."""
+    nx, ny = free.shape
+    n = nx * ny
+    cost = np.full(n, np.inf)
+    parent = np.full(n, -1, np.int64)
+    done = np.zeros(n, np.bool_)
+    capacity = 16 * n + 1  # a node is pushed at most once per edge into it
+    heap_f, heap_n = np.empty(capacity), np.empty(capacity, np.int64)
+    start, goal = si * ny + sj, gi * ny + gj
+    cost[start] = 0.0
+    size = _push(heap_f, heap_n, 0, h * math.hypot(si - gi, sj - gj), start)
+    while size > 0:
+        node, size = _pop(heap_f, heap_n, size)
+        if done[node]:
+            continue
+        done[node] = True
+        if node == goal:
+            break
+        i, j = node // ny, node % ny
+        for m in range(MOVES.shape[0]):
+            a, b = i + MOVES[m, 0], j + MOVES[m, 1]
+            if 0 <= a < nx and 0 <= b < ny and free[a, b]:
+                other = a * ny + b
+                if done[other]:
+                    continue
+                c = cost[node] + h * math.hypot(MOVES[m, 0], MOVES[m, 1])
+                if c < cost[other]:
+                    cost[other], parent[other] = c, node
+                    size = _push(heap_f, heap_n, size, c + h * math.hypot(a - gi, b - gj), other)
+    if not done[goal]:
+        return np.empty((0, 2), np.int64)
+    k, node = 0, goal
+    while node >= 0:
+        k += 1
+        node = parent[node]
+    path = np.empty((k, 2), np.int64)
+    node = goal
+    for m in range(k - 1, -1, -1):
+        path[m, 0], path[m, 1] = node // ny, node % ny
+        node = parent[node]
+    return path
+
+
+def lattice_path(free, h: float, start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray:
+    """The nodes (k, 2) (lattice indices) of a shortest path over the ``free`` nodes
+    ((nx, ny) bool) from ``start`` to ``goal`` at spacing ``h``; empty (0, 2) when the goal
+    cannot be reached (or either end is not free)."""
+    free = np.ascontiguousarray(free, np.bool_)
+    (si, sj), (gi, gj) = (int(v) for v in start), (int(v) for v in goal)
+    if not (free[si, sj] and free[gi, gj]):
+        return np.empty((0, 2), np.int64)
+    return _astar(free, float(h), si, sj, gi, gj)
+
+
+@numba.njit(cache=True)
+def _segment_free(free, h, x0, y0, ax, ay, bx, by):
+    """Whether every point at most h/2 apart on the segment a–b has a free nearest node."""
+    nx, ny = free.shape
+    size = max(2, int(math.ceil(math.hypot(bx - ax, by - ay) / (0.5 * h))) + 1)
+    for s in range(size):
+        t = s / (size - 1)
+        i = int(round((ax + t * (bx - ax) - x0) / h))
+        j = int(round((ay + t * (by - ay) - y0) / h))
+        if i < 0 or j < 0 or i >= nx or j >= ny or not free[i, j]:
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _pull(points, free, h, x0, y0):
+    last = points.shape[0] - 1
+    kept = [0]
+    i = 0
+    while i < last:
+        j = i + 1
+        for end in range(last, i + 1, -1):
+            if _segment_free(free, h, x0, y0, points[i, 0], points[i, 1], points[end, 0], points[end, 1]):
+                j = end
+                break
+        kept.append(j)
+        i = j
+    out = np.empty((len(kept), 2))
+    for k in range(len(kept)):
+        out[k, 0], out[k, 1] = points[kept[k], 0], points[kept[k], 1]
+    return out
+
+
+def pull_straight(points, free, h: float, origin) -> np.ndarray:
+    """A lattice path's points (k, 2) [m] pulled straight: from each kept point on to the
+    farthest later one whose segment stays on free nodes (sampled every h/2, each sample's
+    nearest node), as any-angle planners do. ``origin`` is the position of node (0, 0)."""
+    return _pull(np.ascontiguousarray(points, float), np.ascontiguousarray(free, np.bool_), float(h),
+                 float(origin[0]), float(origin[1]))
