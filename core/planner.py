@@ -37,11 +37,14 @@ class Planner(Protocol):
         vehicle's current speed ``own_speed``, as keywords
     safety_radius : the R_s [m] its ``Command.probabilities`` are computed with; when it is
         the scenario's danger radius the loop logs those p_i instead of computing them again
+    keeps_state : it remembers between steps (a route, say); the loop calls its
+        ``reset()`` at the start of every episode
     """
 
     name: str
     uses_velocity: bool = False
     safety_radius: float | None = None
+    keeps_state: bool = False
 
     def command(self, position: np.ndarray, heading: float, goal: np.ndarray,
                 means: np.ndarray, covs: np.ndarray, rng: np.random.Generator) -> Command: ...
@@ -54,9 +57,11 @@ class PlannerTraits:
     name: str
     uses_velocity: bool
     safety_radius: float | None
+    keeps_state: bool = False
 
 
 def traits(planner) -> PlannerTraits:
     """The planner's name and declared capabilities."""
     caps = declared(planner, Planner)
-    return PlannerTraits(stage_name(planner), bool(caps["uses_velocity"]), caps["safety_radius"])
+    return PlannerTraits(stage_name(planner), bool(caps["uses_velocity"]), caps["safety_radius"],
+                         bool(caps["keeps_state"]))

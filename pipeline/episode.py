@@ -86,6 +86,8 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
     world = World(scenario, world_rng)
     truth = world.positions
     tracker.reset(scenario, tracker_rng)
+    if plans.keeps_state:
+        planner.reset()
     goal = np.asarray(scenario.goal, float)
     n = len(scenario.obstacles)
     rec = Recording(limit + 1, n, dt)

@@ -17,6 +17,8 @@ import math
 import numba
 import numpy as np
 
+from papf.planning.point_risk import node_risk
+
 MOVES = np.array([(dx, dy) for dx in range(-2, 3) for dy in range(-2, 3)
                    if max(abs(dx), abs(dy)) == 1 or abs(dx * dy) == 2], np.int64)  # 16: 8 neighbours, 8 knight's moves
 
@@ -58,11 +60,29 @@ def _pop(heap_f, heap_n, size):
 
 
 @numba.njit(cache=True)
-def _astar(free, h, si, sj, gi, gj):
-    """The lattice nodes (k, 2) of a shortest path over free nodes from (si, sj) to (gi, gj)
-    (A* guided by the straight distance to the goal, admissible and consistent on a lattice
-    whose edges are straight segments), or an empty array when the goal is unreachable."""
-    nx, ny = free.shape
+def _free(state, i, j, lazy, flags):
+    """Whether node (i, j) is free: ``state`` 1 free, 0 blocked, −1 not yet known, which
+    ``lazy`` decides (its point risk against the bound: the start bound within the escape
+    distance of the start, in nodes) and records in ``state``."""
+    known = state[i, j]
+    if known >= 0:
+        return known == 1
+    xs, ys, means, covs, radius, reach, bound, start_bound, si, sj, escape2, risk = lazy
+    r = node_risk(xs[i], ys[j], means, covs, radius, reach, flags)
+    risk[i, j] = r
+    near = (i - si) * (i - si) + (j - sj) * (j - sj) <= escape2
+    free = r <= (start_bound if near else bound)
+    state[i, j] = 1 if free else 0
+    return free
+
+
+@numba.njit(cache=True)
+def _astar(state, h, si, sj, gi, gj, lazy, flags):
+    """The lattice nodes (k, 2) of a shortest path over free nodes (:func:`_free`) from
+    (si, sj) to (gi, gj) (A* guided by the straight distance to the goal, admissible and
+    consistent on a lattice whose edges are straight segments), or an empty array when the
+    goal is unreachable."""
+    nx, ny = state.shape
     n = nx * ny
     cost = np.full(n, np.inf)
     parent = np.full(n, -1, np.int64)
@@ -82,9 +102,9 @@ def _astar(free, h, si, sj, gi, gj):
         i, j = node // ny, node % ny
         for m in range(MOVES.shape[0]):
             a, b = i + MOVES[m, 0], j + MOVES[m, 1]
-            if 0 <= a < nx and 0 <= b < ny and free[a, b]:
+            if 0 <= a < nx and 0 <= b < ny:
                 other = a * ny + b
-                if done[other]:
+                if done[other] or not _free(state, a, b, lazy, flags):
                     continue
                 c = cost[node] + h * math.hypot(MOVES[m, 0], MOVES[m, 1])
                 if c < cost[other]:
@@ -104,40 +124,47 @@ def _astar(free, h, si, sj, gi, gj):
     return path
 
 
+_NO_LAZY = (np.zeros(1), np.zeros(1), np.zeros((0, 2)), np.zeros((0, 2, 2)), 0.0, np.zeros(0), 0.0, 0.0, 0, 0, 0,
+            np.zeros((1, 1)))
+
+
+def _state(free):
+    return np.ascontiguousarray(free, np.bool_).astype(np.int8)
+
+
 def lattice_path(free, h: float, start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray:
     """The nodes (k, 2) (lattice indices) of a shortest path over the ``free`` nodes
     ((nx, ny) bool) from ``start`` to ``goal`` at spacing ``h``; empty (0, 2) when the goal
     cannot be reached (or either end is not free)."""
-    free = np.ascontiguousarray(free, np.bool_)
     (si, sj), (gi, gj) = (int(v) for v in start), (int(v) for v in goal)
     if not (free[si, sj] and free[gi, gj]):
         return np.empty((0, 2), np.int64)
-    return _astar(free, float(h), si, sj, gi, gj)
+    return _astar(_state(free), float(h), si, sj, gi, gj, _NO_LAZY, np.zeros(1, np.bool_))
 
 
 @numba.njit(cache=True)
-def _segment_free(free, h, x0, y0, ax, ay, bx, by):
+def _segment_free(state, h, x0, y0, ax, ay, bx, by, lazy, flags):
     """Whether every point at most h/2 apart on the segment a–b has a free nearest node."""
-    nx, ny = free.shape
+    nx, ny = state.shape
     size = max(2, int(math.ceil(math.hypot(bx - ax, by - ay) / (0.5 * h))) + 1)
     for s in range(size):
         t = s / (size - 1)
         i = int(round((ax + t * (bx - ax) - x0) / h))
         j = int(round((ay + t * (by - ay) - y0) / h))
-        if i < 0 or j < 0 or i >= nx or j >= ny or not free[i, j]:
+        if i < 0 or j < 0 or i >= nx or j >= ny or not _free(state, i, j, lazy, flags):
             return False
     return True
 
 
 @numba.njit(cache=True)
-def _pull(points, free, h, x0, y0):
+def _pull(points, state, h, x0, y0, lazy, flags):
     last = points.shape[0] - 1
     kept = [0]
     i = 0
     while i < last:
         j = i + 1
         for end in range(last, i + 1, -1):
-            if _segment_free(free, h, x0, y0, points[i, 0], points[i, 1], points[end, 0], points[end, 1]):
+            if _segment_free(state, h, x0, y0, points[i, 0], points[i, 1], points[end, 0], points[end, 1], lazy, flags):
                 j = end
                 break
         kept.append(j)
@@ -152,5 +179,5 @@ def pull_straight(points, free, h: float, origin) -> np.ndarray:
     """A lattice path's points (k, 2) [m] pulled straight: from each kept point on to the
     farthest later one whose segment stays on free nodes (sampled every h/2, each sample's
     nearest node), as any-angle planners do. ``origin`` is the position of node (0, 0)."""
-    return _pull(np.ascontiguousarray(points, float), np.ascontiguousarray(free, np.bool_), float(h),
-                 float(origin[0]), float(origin[1]))
+    return _pull(np.ascontiguousarray(points, float), _state(free), float(h), float(origin[0]), float(origin[1]),
+                 _NO_LAZY, np.zeros(1, np.bool_))

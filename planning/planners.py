@@ -248,23 +248,34 @@ class VelocityAwarePAPF(Planner):
         n = len(means)
         if not n:
             return Command(potentials.heading_from_force(force, heading), force, _NO_OBSTACLES)
-        tau = self.horizon * np.arange(int(self.horizon_points) + 1) / int(self.horizon_points)  # (K,)
-        speed = _own_speed(self.speed, own_speed)
-        own = speed * np.array([np.cos(heading), np.sin(heading)])
-        predicted, cov_t = predict_beliefs(means, covs, *velocity_arrays(n, velocities, velocity_covs, cross_covs),
-                                           tau)  # (N, K, 2), (N, K, 2, 2)
-        rel = predicted - position - own * tau[None, :, None]  # relative to the vehicle's predicted position
-        p = collision_probability(rel, cov_t, self.safety_radius)  # (N, K)
-        worst = np.argmax(p, axis=1)
-        ahead = np.flatnonzero(worst > 0)
-        rows = np.concatenate([np.arange(n), ahead])  # the present of every obstacle, then the worst times ahead
-        times = np.concatenate([np.zeros(n, int), worst[ahead]])
-        rel_w, cov_w = np.ascontiguousarray(rel[rows, times]), np.ascontiguousarray(cov_t[rows, times])
-        p_w, grad = collision_probability_gradient(rel_w, cov_w, self.safety_radius, with_probability=True)
-        q_w = potentials.complement(rel_w, cov_w, self.safety_radius, p_w)
-        push = potentials.exact_repulsion(grad, q_w, self.eta_p)
-        present, predicted = push[:n], push[n:]
-        stronger = np.hypot(*predicted.T) > np.hypot(*present[ahead].T)
-        present[ahead[stronger]] = predicted[stronger]  # per obstacle the stronger of the two
+        present, p_now = velocity_repulsion(position, heading, means, covs,
+                                            velocity_arrays(n, velocities, velocity_covs, cross_covs),
+                                            _own_speed(self.speed, own_speed), self.horizon, int(self.horizon_points),
+                                            self.safety_radius, self.eta_p)
         force = force + present.sum(axis=0)
-        return Command(potentials.heading_from_force(force, heading), force, p[:, 0].copy())
+        return Command(potentials.heading_from_force(force, heading), force, p_now)
+
+
+def velocity_repulsion(position, heading, means, covs, motion, speed, horizon, horizon_points, safety_radius, eta_p):
+    """(n, 2) repulsions and (n,) present p_i of :class:`VelocityAwarePAPF`: per obstacle the
+    stronger of the exact eq. (13) repulsion now and at its worst predicted encounter
+    within ``horizon`` seconds (``horizon_points`` + 1 times), the vehicle moving at
+    ``speed`` along ``heading``; ``motion`` the (velocities, velocity_covs, cross_covs)."""
+    n = len(means)
+    tau = horizon * np.arange(horizon_points + 1) / horizon_points  # (K,)
+    own = speed * np.array([np.cos(heading), np.sin(heading)])
+    predicted, cov_t = predict_beliefs(means, covs, *motion, tau)  # (N, K, 2), (N, K, 2, 2)
+    rel = predicted - position - own * tau[None, :, None]  # relative to the vehicle's predicted position
+    p = collision_probability(rel, cov_t, safety_radius)  # (N, K)
+    worst = np.argmax(p, axis=1)
+    ahead = np.flatnonzero(worst > 0)
+    rows = np.concatenate([np.arange(n), ahead])  # the present of every obstacle, then the worst times ahead
+    times = np.concatenate([np.zeros(n, int), worst[ahead]])
+    rel_w, cov_w = np.ascontiguousarray(rel[rows, times]), np.ascontiguousarray(cov_t[rows, times])
+    p_w, grad = collision_probability_gradient(rel_w, cov_w, safety_radius, with_probability=True)
+    q_w = potentials.complement(rel_w, cov_w, safety_radius, p_w)
+    push = potentials.exact_repulsion(grad, q_w, eta_p)
+    present, later = push[:n], push[n:]
+    stronger = np.hypot(*later.T) > np.hypot(*present[ahead].T)
+    present[ahead[stronger]] = later[stronger]  # per obstacle the stronger of the two
+    return present, p[:, 0].copy()

@@ -5,6 +5,7 @@ from __future__ import annotations
 from functools import partial
 
 from papf.core.registry import Registry
+from papf.planning.guided import GuidedPAPF
 from papf.planning.planners import ClassicAPF, ProbabilisticAPF, RiskSampling, VelocityAwarePAPF
 
 PLANNERS = Registry("planner", {
@@ -13,6 +14,7 @@ PLANNERS = Registry("planner", {
     "apf": ClassicAPF,
     "risk-sampling": RiskSampling,
     "papf-velocity": VelocityAwarePAPF,
+    "papf-guided": GuidedPAPF,
 })
 
 

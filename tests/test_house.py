@@ -72,7 +72,7 @@ def test_the_base_layer_loads_neither_numba_nor_a_planner_and_the_tracker_no_pla
 def test_the_loop_reads_declared_capabilities_not_probed_attributes():
     source = inspect.getsource(episode_module)
     assert "getattr(" not in source and "hasattr(" not in source
-    assert contracts.capabilities(Planner) == {"uses_velocity": False, "safety_radius": None}
+    assert contracts.capabilities(Planner) == {"uses_velocity": False, "safety_radius": None, "keeps_state": False}
 
 
 class _Bare:  # a planner as the README writes one: no capabilities set

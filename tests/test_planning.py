@@ -65,17 +65,18 @@ def test_heading_is_defined_at_a_local_minimum():
 
 
 def test_registry_is_read_only_and_complete():
-    assert set(PLANNERS) == {"papf", "papf-exact", "apf", "risk-sampling", "papf-velocity"}
+    assert set(PLANNERS) == {"papf", "papf-exact", "apf", "risk-sampling", "papf-velocity", "papf-guided"}
     with pytest.raises(TypeError):
         PLANNERS["mine"] = ClassicAPF  # type: ignore[index]
-    with pytest.raises(ValueError, match="unknown planner 'nope'; known: papf, papf-exact, apf, risk-sampling, papf-velocity"):
+    with pytest.raises(ValueError, match="unknown planner 'nope'; known: papf, papf-exact, apf, risk-sampling, papf-velocity, papf-guided"):
         make_planner("nope")
     with pytest.raises(ValueError, match="planner 'papf'"):
         make_planner("papf", gain=3)
 
 
 BAD_PARAMETER = {"papf": ("epsilon", -1.0), "papf-exact": ("eta_p", 0.0), "apf": ("influence_range", -5.0),
-                 "risk-sampling": ("horizon", 0.0), "papf-velocity": ("horizon", 0.0)}
+                 "risk-sampling": ("horizon", 0.0), "papf-velocity": ("horizon", 0.0),
+                 "papf-guided": ("look_ahead", 0.0)}
 
 
 @pytest.mark.parametrize("name", sorted(PLANNERS))

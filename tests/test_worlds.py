@@ -216,7 +216,7 @@ def test_the_lattice_search_is_as_short_as_scipy_dijkstra(seed):
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import dijkstra
 
-    from papf.planning.lattice import MOVES as _MOVES, _astar
+    from papf.planning.lattice import MOVES as _MOVES, lattice_path
 
     rng = np.random.default_rng(seed)
     nx, ny, h = int(rng.integers(5, 40)), int(rng.integers(5, 40)), float(rng.uniform(0.1, 1.0))
@@ -231,7 +231,7 @@ def test_the_lattice_search_is_as_short_as_scipy_dijkstra(seed):
                 rows.append(i * ny + j), cols.append(a * ny + b), weights.append(h * np.hypot(dx, dy))
     graph = coo_matrix((weights, (rows, cols)), shape=(nx * ny, nx * ny)).tocsr()
     want = dijkstra(graph, indices=s[0] * ny + s[1])[g[0] * ny + g[1]]
-    path = _astar(free, h, s[0], s[1], g[0], g[1])
+    path = lattice_path(free, h, s, g)
     if not np.isfinite(want):
         assert len(path) == 0
         return
