@@ -1,7 +1,14 @@
 """Benchmark of one planner step (obstacle estimates in, heading out) for 3 and 30
 obstacles, every registered planner. Planners that use velocities are handed moving
 obstacles (1 m/s, σ_v = 0.14 m/s, with a position–velocity cross-covariance), as a
-constant-velocity tracker gives them.
+constant-velocity tracker gives them. papf-guided's step is amortised over its replanning
+(the same estimates every call: a route every ``replan_period`` calls).
+
+Then papf-guided's route (planning/route.py) alone, on a 60 m × 60 m area: 3 and 30
+static obstacles with the paper's priors and a route within δ; the same with the broad
+priors of the step benchmark (σ_major 2 m), where the vehicle starts among them and no route
+meets δ (the least-risk route: the whole lattice's risk and a bisection, the slow case);
+and case 2's priors.
 
 Run: ``make bench`` (or ``.venv/bin/python benchmarks/planner_steps.py``).
 """
@@ -12,7 +19,9 @@ import time
 
 import numpy as np
 
+from papf.pipeline import get_scenario
 from papf.planning.registry import PLANNERS, make_planner
+from papf.planning.route import plan_route
 
 
 def step_time(name, n, calls=400):
@@ -34,10 +43,38 @@ def step_time(name, n, calls=400):
     return (time.perf_counter() - start) / calls
 
 
+def route_time(start, goal, means, covs, repeats=5):
+    """(median seconds of one route, the route)."""
+    route = plan_route(start, goal, means, covs, 5.0, 0.05)
+    times = []
+    for _ in range(repeats):
+        begin = time.perf_counter()
+        route = plan_route(start, goal, means, covs, 5.0, 0.05)
+        times.append(time.perf_counter() - begin)
+    return float(np.median(times)), route
+
+
 def main():
     print("planner step, one core")
     for name in PLANNERS:
         print(f"  {name:<14s}" + "".join(f"{n:>4d} obstacles {step_time(name, n) * 1e6:9.1f} us   " for n in (3, 30)))
+    print("papf-guided: one route, δ = 0.05, 0.5 m lattice (the median of 5)")
+    paper_prior = np.array([[1.0, 0.2], [0.2, 0.8]])
+    broad = np.array([[3.6, 1.2], [1.2, 2.4]])
+    for label, cov, start in (("paper's priors, 60 m x 60 m", paper_prior, (0.0, 0.0)),
+                              ("broad priors, vehicle among them", broad, (15.0, 12.0))):
+        for n in (3, 30):
+            rng = np.random.default_rng(n)
+            means = rng.uniform(2, 58, (n, 2)) if start == (0.0, 0.0) else rng.uniform(0, 30, (n, 2))
+            goal = (60.0, 60.0) if start == (0.0, 0.0) else (30.0, 30.0)
+            seconds, route = route_time(start, goal, means, np.tile(cov, (n, 1, 1)))
+            print(f"  {label:<34s} {n:>3d} obstacles {seconds * 1e3:8.1f} ms  (within δ: {route.feasible}, "
+                  f"lattice {route.resolution:.2f} m, length {route.length:.1f} m)")
+    case2 = get_scenario("paper-case2")
+    seconds, route = route_time(case2.start, case2.goal, np.array([o.mean for o in case2.obstacles]),
+                                np.array([o.cov for o in case2.obstacles]))
+    print(f"  {'case 2 priors':<34s} {3:>3d} obstacles {seconds * 1e3:8.1f} ms  (within δ: {route.feasible}, "
+          f"length {route.length:.1f} m)")
 
 
 if __name__ == "__main__":

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from papf.core.planner import Command, Planner
-from papf.core.validation import check_positive
+from papf.core.validation import check_positive, check_positive_integer
 from papf.planning import potentials
 from papf.planning.planners import velocity_repulsion
 from papf.planning.prediction import predict_beliefs, velocity_arrays
@@ -95,25 +95,18 @@ class GuidedPAPF(Planner):
     routes: list = field(default_factory=list, repr=False, compare=False)
 
     def __post_init__(self):
-        check_positive(self.epsilon, "epsilon")
-        check_positive(self.eta_p, "eta_p")
-        check_positive(self.safety_radius, "safety_radius")
-        if isinstance(self.max_nodes, bool) or int(self.max_nodes) != self.max_nodes or self.max_nodes < 4:
-            raise ValueError(f"max_nodes must be an integer >= 4, got {self.max_nodes!r}")
+        for name in ("epsilon", "eta_p", "safety_radius", "look_ahead", "replan_shift", "replan_deviation",
+                     "fade_radius", "horizon"):
+            check_positive(getattr(self, name), name)
+        for name in ("replan_period", "horizon_points"):
+            check_positive_integer(getattr(self, name), name)
+        if check_positive_integer(self.max_nodes, "max_nodes") < 4:
+            raise ValueError(f"max_nodes must be at least 4, got {self.max_nodes!r}")
+        if self.sweep_points != 0:
+            check_positive_integer(self.sweep_points, "sweep_points (0: off)")
         check_route_parameters(self.risk_bound, self.resolution, self.max_nodes)
-        check_positive(self.look_ahead, "look_ahead")
-        if isinstance(self.replan_period, bool) or int(self.replan_period) != self.replan_period or self.replan_period < 1:
-            raise ValueError(f"replan_period must be a positive integer (steps), got {self.replan_period!r}")
-        check_positive(self.replan_shift, "replan_shift")
-        check_positive(self.replan_deviation, "replan_deviation")
         if not 0 < self.replan_shrink < 1:
             raise ValueError(f"replan_shrink must be in (0, 1), got {self.replan_shrink!r}")
-        check_positive(self.fade_radius, "fade_radius")
-        check_positive(self.horizon, "horizon")
-        for name, least in (("horizon_points", 1), ("sweep_points", 0)):
-            value = getattr(self, name)
-            if isinstance(value, bool) or int(value) != value or value < least:
-                raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
         self.reset()
 
     def params(self) -> dict:
@@ -213,11 +206,11 @@ class GuidedPAPF(Planner):
         position, goal = np.asarray(position, float), np.asarray(goal, float)
         means = np.asarray(means, float).reshape(-1, 2)
         covs = np.asarray(covs, float).reshape(-1, 2, 2)
-        deviation = self._project(position)[0] if self.route is not None else math.inf
+        deviation, arc = self._project(position) if self.route is not None else (math.inf, 0.0)
         if self._stale(means, covs, deviation):
             self._plan(position, goal, means, covs, velocities, velocity_covs, cross_covs, own_speed)
+            _, arc = self._project(position)
         self._since += 1
-        _, arc = self._project(position)
         target, beyond = self._target(arc)
         toward = target - position
         distance = float(np.hypot(*toward))

@@ -110,3 +110,73 @@ def test_builtin_grid_case2_with_the_ekf(tmp_path):
     summary = summarize(runs, by=["planner.name"]).set_index("planner.name")
     assert abs(summary.loc["papf", "clearance_q50_m"] - 5.0) < 0.1, summary.T
     assert summary.loc["papf", "worlds"] == 20 and summary.loc["papf", "runs"] == 40
+
+
+def _held_out(name, **changes):
+    """A shipped grid spec on the held-out root seed, with ``changes`` to its top level."""
+    raw = tomllib.loads(DEFAULT_GRID.with_name(name).read_text())
+    raw["seed"] += HELD_OUT
+    raw.update(changes)
+    return raw
+
+
+def _run(raw, tmp_path):
+    spec = parse_spec(raw)
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        run_grid(spec, tmp_path, executor=pool, progress=False)
+    runs, _ = load_results(tmp_path)
+    assert (runs["status"] == "ok").all(), runs["error"].unique()
+    return runs
+
+
+@pytest.mark.statistical
+def test_guided_planner_passes_case2_with_the_ekf_and_leaves_the_apf_trap(tmp_path):
+    # case 2 with the EKF at the three sensor noise levels of the built-in grid, the
+    # paper's PAPF beside papf-guided; and apf-trap with the oracle and the EKF
+    raw = _held_out("default.toml", replicates=10, axes={"scenario": ["paper-case2"],
+                                                         "planner.name": ["papf", "papf-guided"]},
+                    subgrid=[{"axes": {"tracker.name": ["ekf"], "sensor.sigma_range": [0.25, 0.5, 1.0]}}])
+    runs = _run(raw, tmp_path / "case2")
+    table = summarize(runs, by=["planner.name", "sensor.sigma_range"]).set_index(["planner.name", "sensor.sigma_range"])
+    for sigma in (0.25, 0.5, 1.0):
+        guided = table.loc[("papf-guided", sigma)]
+        assert guided["worlds"] == 10 and guided["reached_rate"] >= 0.95, table.T
+    # against the paper's PAPF on the same worlds and noise: more runs reach the goal
+    # (paired within a world and noise level, pooled over the three levels)
+    runs = runs.assign(reached=(runs["outcome"] == "reached").astype(float))
+    gain = paired_difference(runs, "papf-guided", "papf", metric="reached", pool=True)
+    assert gain.loc[0, "lo"] > 0, gain
+    trap = _run(_held_out("apf_trap.toml", axes={"planner.name": ["papf-exact", "papf-guided"],
+                                                 "tracker.name": ["oracle", "ekf"]}), tmp_path / "trap")
+    table = summarize(trap, by=["planner.name", "tracker.name"]).set_index(["planner.name", "tracker.name"])
+    for tracker in ("oracle", "ekf"):
+        assert table.loc[("papf-guided", tracker), "reached_rate"] >= 0.95, table.T
+        assert table.loc[("papf-exact", tracker), "reached_rate"] == 0.0, table.T  # the local field stays
+
+
+@pytest.mark.statistical
+def test_guided_planner_on_generated_worlds_and_moving_obstacles(tmp_path):
+    # benchmark-small on the held-out seed, 2 worlds per difficulty level (20 worlds),
+    # papf-guided beside papf-exact (the same repulsion), the oracle and the EKF
+    raw = _held_out("benchmark-small.toml", replicates=2)
+    raw["axes"]["planner.name"] = ["papf-exact", "papf-guided"]
+    runs = _run(raw, tmp_path / "bench")
+    feasible = runs[runs["feasible"].astype(bool)]
+    guided = feasible[feasible["planner.name"] == "papf-guided"]
+    assert guided["world_id"].nunique() >= 18
+    assert (guided["outcome"] == "reached").mean() >= 0.95
+    assert guided["spl_safe"].median() >= 0.85
+    # no deeper into the danger zones, and no more collisions, than papf-exact on the same
+    # worlds: the paired mean difference over all worlds (both trackers) at most zero
+    pooled = feasible.assign(scenario="benchmark", collided=feasible["collided"].astype(float))
+    for metric in ("violation_depth_m", "collided"):
+        diff = paired_difference(pooled, "papf-guided", "papf-exact", metric=metric, pool=True)
+        assert len(diff) == 1 and diff.loc[0, "mean_difference"] <= 0, diff
+    # moving obstacles: no deeper into the danger zone than papf-velocity (paired, pooled
+    # over the four scenarios)
+    raw = _held_out("moving.toml", replicates=6)
+    raw["axes"]["planner.name"] = ["papf-velocity", "papf-guided"]
+    raw["axes"]["tracker.name"] = ["ekf"]
+    moving = _run(raw, tmp_path / "moving").assign(scenario="moving")
+    diff = paired_difference(moving, "papf-guided", "papf-velocity", metric="violation_depth_m", pool=True)
+    assert diff.loc[0, "worlds"] == 24 and diff.loc[0, "mean_difference"] <= 0, diff
