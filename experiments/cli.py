@@ -262,8 +262,55 @@ def _grid_plot(args) -> int:
     return 0
 
 
+def _grid_runs(args) -> int:
+    from papf.experiments.runner import MANIFEST, load_results
+
+    if not (Path(args.dir) / MANIFEST).is_file():
+        raise CommandLineError(f"papf: {args.dir} is not a grid directory: no {MANIFEST}")
+    runs, _ = load_results(args.dir)
+    shown = [c for c in RUN_LISTING if c in runs.columns]
+    if args.query:
+        try:
+            runs = runs.query(args.query, engine="python")
+        except Exception as err:  # noqa: BLE001 - pandas raises many kinds for a bad expression
+            raise CommandLineError(f"papf: --query {args.query!r}: {type(err).__name__}: {err}") from None
+    with pd.option_context("display.width", 200, "display.max_rows", None, "display.max_columns", None):
+        print(runs[shown].to_string(index=False) if len(runs) else "(no run matches)")
+    print(f"({len(runs)} runs; every column of the runs table can be queried, e.g. "
+          f"--query 'outcome == \"stuck\" and `planner.name` == \"papf\"')")
+    return 0
+
+
+# the columns `papf grid runs` prints
+RUN_LISTING = ("run_id", "status", "outcome", "scenario", "planner.name", "tracker.name", "replicate", "steps",
+               "max_p_any", "min_clearance_m")
+
+
+def _replay(args) -> int:
+    from papf.experiments.replay import check_output, draw, replay
+
+    out = check_output(args.out)
+    if args.frame is None and out.suffix.lower() == ".png":
+        raise CommandLineError("papf: a .png output is one frame: give --frame K, or write a .gif, .mp4 or .html")
+    result = replay(args.dir, args.run_id)
+    frames = draw(result, out, every=args.every, frame=args.frame, progress=not args.quiet)
+    print(f"run {args.run_id} replayed to its stored row ({result.row['outcome']}, {result.row['steps']} steps); "
+          f"wrote {frames} frame(s) to {out}")
+    return 0
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return f"papf {version('papf')}"
+    except PackageNotFoundError:
+        return "papf (not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="papf", description="Probability-based APF under obstacle uncertainty.")
+    parser.add_argument("--version", action="version", version=_version())
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     paper = sub.add_parser("paper", help="regenerate the paper's Figures 1-5 and its result table")
     paper.add_argument("--out", required=True, help="output directory")
@@ -308,6 +355,19 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("dir")
     plot.add_argument("--metric", default="max_p_any", help="metric on the y axis")
     plot.set_defaults(run=_grid_plot)
+    listing = grid_sub.add_parser("runs", help="list a grid's runs with their status and outcome")
+    listing.add_argument("dir")
+    listing.add_argument("--query", help="a pandas query over the runs table, e.g. 'outcome == \"stuck\"'")
+    listing.set_defaults(run=_grid_runs)
+    again = sub.add_parser("replay", help="run one run of a grid again, check it, and draw it")
+    again.add_argument("dir", help="the grid's output directory")
+    again.add_argument("run_id", help="the run (papf grid runs DIR lists them)")
+    again.add_argument("--out", required=True, help="the animation: .gif (Pillow), .mp4 (ffmpeg) or .html; "
+                                                   ".png with --frame")
+    again.add_argument("--frame", type=int, default=None, help="write only step K, as a PNG")
+    again.add_argument("--every", type=int, default=5, help="animate every N-th step (default 5)")
+    again.add_argument("--quiet", action="store_true", help="no progress bar")
+    again.set_defaults(run=_replay)
     return parser
 
 

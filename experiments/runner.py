@@ -120,8 +120,9 @@ def _row_head(task: RunTask, root_seed: int, spec_hash: str, status: str, error:
             "spec_hash": spec_hash, "status": status, "error": error, **params}
 
 
-def run_one(task: RunTask, root_seed: int, keep_steps: bool, spec_hash: str = ""):
-    """One run: (row, steps or None). A run that raises becomes a row with status "error"."""
+def run_one(task: RunTask, root_seed: int, keep_steps: bool, spec_hash: str = "", observer=None):
+    """One run: (row, steps or None). A run that raises becomes a row with status "error".
+    ``observer`` is handed to the episode (:func:`papf.pipeline.episode.run_episode`)."""
     start = time.perf_counter()
     steps = None
     try:
@@ -137,7 +138,7 @@ def run_one(task: RunTask, root_seed: int, keep_steps: bool, spec_hash: str = ""
         if is_family(scenario):  # this replicate's world
             scenario = scenario.draw(world_stream(root_seed, key, task.replicate))
         episode = run_episode(scenario, stages.planner, seed=run_seed(root_seed, key, task.replicate),
-                              **stages.episode_arguments())
+                              observer=observer, **stages.episode_arguments())
         row.update({k: v for k, v in episode.summary.items() if k not in IDENTITY})
         if keep_steps:
             steps = episode.steps.assign(run_id=task.run_id)

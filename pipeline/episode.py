@@ -46,7 +46,8 @@ def episode_generator(seed) -> np.random.Generator:
 
 
 def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None, vehicle=None,
-                dt: float = 0.1, max_steps: int | None = None, outcome_rules: OutcomeRules | None = None) -> Episode:
+                dt: float = 0.1, max_steps: int | None = None, outcome_rules: OutcomeRules | None = None,
+                observer=None) -> Episode:
     """Run one episode until the goal is reached (within the scenario's tolerance) or the
     step limit; return its per-step table and summary row.
 
@@ -67,6 +68,9 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
     dt : sampling period T [s]
     outcome_rules : how an episode that did not reach the goal is labelled
         (:class:`papf.pipeline.outcomes.OutcomeRules`); a collision with a true obstacle ends it
+    observer : called each step as ``observer(k, state, estimates, scan, truth)`` (the
+        vehicle state, the tracker's EstimateSet, the scan or None, the true positions),
+        to watch a run (``papf replay``); it changes nothing in the episode
     """
     rng = episode_generator(seed)
     if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
@@ -123,6 +127,8 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
         else:
             p = collision_probability(means - position, covs, scenario.danger_radius)
         rec.record(k, k * dt, state, cmd, p, estimates, truth, scan)
+        if observer is not None:
+            observer(k, state, estimates, scan, truth)
         if done:
             break
         state = vehicle.step(state, cmd.heading, dt)
