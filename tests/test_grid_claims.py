@@ -150,12 +150,12 @@ def test_guided_planner_passes_case2_with_the_ekf_and_leaves_the_apf_trap(tmp_pa
     assert gain.loc[0, "mean_difference"] > 0 and gain.loc[0, "lo"] >= 0, gain
     pairs = runs.pivot_table(index=["world_id", "sensor.sigma_range"], columns="planner.name", values="reached")
     assert (pairs["papf-guided"] >= pairs["papf"]).all(), pairs
-    trap = _run(_held_out("apf_trap.toml", axes={"planner.name": ["papf-exact", "papf-guided"],
-                                                 "tracker.name": ["oracle", "ekf"]}), tmp_path / "trap")
-    table = summarize(trap, by=["planner.name", "tracker.name"]).set_index(["planner.name", "tracker.name"])
+    # (the local planners' staying in the trap is test_episode's test_outcome_labels)
+    trap = _run(_held_out("apf_trap.toml", axes={"planner.name": ["papf-guided"], "tracker.name": ["oracle", "ekf"]}),
+                tmp_path / "trap")
+    table = summarize(trap, by=["tracker.name"]).set_index("tracker.name")
     for tracker in ("oracle", "ekf"):
-        assert table.loc[("papf-guided", tracker), "reached_rate"] >= 0.95, table.T
-        assert table.loc[("papf-exact", tracker), "reached_rate"] == 0.0, table.T  # the local field stays
+        assert table.loc[tracker, "worlds"] == 10 and table.loc[tracker, "reached_rate"] >= 0.95, table.T
 
 
 @pytest.mark.statistical
