@@ -29,6 +29,10 @@ CASES = [("random-static", {}), ("random-static", {"obstacles": 30, "min_separat
 
 
 def main(worlds=10):
+    # warm up: the first call in a process loads the compiled kernels from numba's cache
+    warm = make_family("random-static").draw(np.random.default_rng(12345))
+    world_descriptors(warm.start, warm.goal, np.array([o.truth for o in warm.obstacles]), 5.0, 1.0)
+    run_episode(warm, ProbabilisticAPF(), seed=0, max_steps=5)
     print("family (parameters)                              world + descriptors   oracle episode   EKF episode"
           "   world/oracle  world/EKF  worst world/oracle")
     for name, params in CASES:
