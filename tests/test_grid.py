@@ -141,13 +141,14 @@ def test_a_static_model_on_moving_obstacles_is_a_warning_and_the_default_follows
 
 def test_shipped_grids_are_valid():
     default = load_spec(DEFAULT_GRID)
-    assert default.runs == 1120
-    assert {dict(c.params)["planner.name"] for c in default.cells} == {"papf", "papf-exact", "apf", "risk-sampling"}
+    assert default.runs == 1400
+    assert {dict(c.params)["planner.name"] for c in default.cells} == {"papf", "papf-exact", "apf", "risk-sampling",
+                                                                         "papf-guided"}
     assert load_spec(DEFAULT_GRID.with_name("eta_rs_sweep.toml")).runs == 120
     assert load_spec(DEFAULT_GRID.with_name("turning_limits.toml")).runs == 1600
     assert load_spec(DEFAULT_GRID.with_name("calibration.toml")).steps
-    assert load_spec(DEFAULT_GRID.with_name("moving.toml")).runs == 1200
-    assert load_spec(DEFAULT_GRID.with_name("apf_trap.toml")).runs == 100
+    assert load_spec(DEFAULT_GRID.with_name("moving.toml")).runs == 1600
+    assert load_spec(DEFAULT_GRID.with_name("apf_trap.toml")).runs == 120
 
 
 def test_seeds_depend_on_scenario_and_replicate_only():
