@@ -227,8 +227,10 @@ def test_runs_of_every_shipped_grid_reproduce_their_recorded_rows():
         spec = load_spec(entry["grid"])
         cell = next(c for c in spec.cells if c.cell_id == entry["cell_id"])
         row, _ = run_one(RunTask(entry["run_id"], cell, entry["replicate"]), spec.seed, False, spec.spec_hash)
-        got = {k: canonical(v) for k, v in row.items() if k not in ("wall_time_s", "spec_hash")}
-        want = {k: v for k, v in entry["values"].items() if k in got or v != "nan"}
+        # (not compared: the run's time, and where the grid puts its cell: the spec's hash and
+        # the cell's index move when a grid gains a planner, the run does not)
+        got = {k: canonical(v) for k, v in row.items() if k not in ("wall_time_s", "spec_hash", "cell_index")}
+        want = {k: v for k, v in entry["values"].items() if (k in got or v != "nan") and k != "cell_index"}
         # columns added since the recording are new metrics, never changed ones
         assert set(got) - set(want) <= set(ADDED_SINCE_RECORDING), f"{entry['grid']} {entry['run_id']}"
         assert {k: got.get(k) for k in want} == want, f"{entry['grid']} {entry['run_id']}"
