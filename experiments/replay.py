@@ -66,18 +66,21 @@ class Replay:
     goal: tuple
 
 
+def canonical(value) -> str:
+    """A table value as text, to 10 significant digits (a row written to a shard turns its
+    integers into float64; a comparison of rows must not depend on that), NaN as "nan"."""
+    if isinstance(value, (bool, np.bool_)):
+        return str(bool(value))
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "nan"
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return f"{float(value):.10g}"
+    return str(value)
+
+
 def _same(a, b) -> bool:
-    """Two table values equal as the golden rows compare them: to 10 significant digits
-    (a row read back from a shard holds its integers as float64), NaN equal to NaN."""
-    def text(value):
-        if isinstance(value, (bool, np.bool_)):
-            return str(bool(value))
-        if value is None or (isinstance(value, float) and math.isnan(value)):
-            return "nan"
-        if isinstance(value, (int, float, np.integer, np.floating)):
-            return f"{float(value):.10g}"
-        return str(value)
-    return text(a) == text(b)
+    """Two table values equal as the golden rows compare them (:func:`canonical`)."""
+    return canonical(a) == canonical(b)
 
 
 def find_run(directory, run_id: str):

@@ -201,16 +201,7 @@ ADDED_SINCE_RECORDING: tuple[str, ...] = ("shortest_safe_path_m", "shortest_path
                                           "obstacle_density", "feasible", "spl_safe")
 
 
-def canonical(value) -> str:
-    """A table value as text, to 10 significant digits (a row written to a shard turns its
-    integers into float64; the comparison must not depend on that)."""
-    if isinstance(value, (bool, np.bool_)):
-        return str(bool(value))
-    if value is None or (isinstance(value, float) and np.isnan(value)):
-        return "nan"
-    if isinstance(value, (int, float, np.integer, np.floating)):
-        return f"{float(value):.10g}"
-    return str(value)
+from papf.experiments.replay import canonical  # noqa: E402  (the one text form of a table value)
 
 
 def recorded_rows() -> dict:
