@@ -19,7 +19,8 @@ from papf.pipeline import get_scenario, run_episode  # noqa: E402
 from papf.planning import collision_probability  # noqa: E402
 from papf.planning.general import probability_of_all  # noqa: E402
 from papf.planning.planners import ProbabilisticAPF  # noqa: E402
-from references import random_cases, rotated_covariances  # noqa: E402
+from papf.planning.registry import make_planner  # noqa: E402
+from references import numpy_papf, random_cases, rotated_covariances  # noqa: E402
 
 N = 100_000
 
@@ -137,11 +138,21 @@ def main():
     seconds = best_of(lambda: [collision_probability(rel, covs, 5.0) for _ in range(calls)], repeat=3)
     print(f"{'one call, 3 obstacles':<34s} {seconds / calls * 1e6:12.1f} us per call")
 
+    # oracle episodes of case 2, the row included (the per-step table is not made, as in a
+    # grid that keeps no steps); the PAPF beside the same planner on the NumPy step it had
+    # before its step was compiled (tests/references.py), in turn, best of 5 each
     scenario = get_scenario("paper-case2")
-    run_episode(scenario, ProbabilisticAPF(), seed=0)
-    seconds = best_of(lambda: run_episode(scenario, ProbabilisticAPF(), seed=0))
-    steps = run_episode(scenario, ProbabilisticAPF(), seed=0).summary["steps"]
-    print(f"{'case-2 PAPF episode':<34s} {seconds * 1e3:12.1f} ms wall ({steps} steps)")
+    planners = {"papf": ProbabilisticAPF(), "papf, NumPy step": numpy_papf(),
+                "papf-velocity": make_planner("papf-velocity"), "risk-sampling": make_planner("risk-sampling"),
+                "papf-guided": make_planner("papf-guided")}
+    times = {}
+    for label, planner in planners.items():
+        run_episode(scenario, planner, seed=0)
+        times[label] = best_of(lambda: run_episode(scenario, planner, seed=0))
+        steps = run_episode(scenario, planner, seed=0).summary["steps"]
+        ratio = f"   ({times['papf, NumPy step'] / times['papf']:.2f}x faster than the NumPy step)" if label == "papf, NumPy step" else ""
+        print(f"{'case-2 episode, oracle, ' + label:<34s} {times[label] * 1e3:12.1f} ms wall ({steps} steps, "
+              f"{times[label] / steps * 1e6:.0f} us a step){ratio}")
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import inspect
 from collections.abc import Mapping
+from functools import lru_cache
 from types import MappingProxyType
 
 
@@ -59,6 +60,17 @@ class Registry(Mapping):
 
 def keyword_parameters(factory) -> dict[str, inspect.Parameter]:
     """The keyword parameters of a stage factory, from its signature (a partial's own
-    keywords keep their value as the default): any callable, not only a dataclass."""
-    return {p.name: p for p in inspect.signature(factory).parameters.values()
-            if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+    keywords keep their value as the default): any callable, not only a dataclass.
+    A factory's signature is read once (every run of a grid builds its stages)."""
+    try:
+        return dict(_keyword_parameters(factory))
+    except TypeError:  # an unhashable callable
+        return dict(_read_keyword_parameters(factory))
+
+
+def _read_keyword_parameters(factory) -> tuple:
+    return tuple((p.name, p) for p in inspect.signature(factory).parameters.values()
+                 if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY))
+
+
+_keyword_parameters = lru_cache(maxsize=1024)(_read_keyword_parameters)

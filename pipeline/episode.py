@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import pandas as pd
@@ -21,7 +22,7 @@ from papf.pipeline.outcomes import OutcomeRules
 from papf.pipeline.recording import Recording
 from papf.pipeline.scenarios import Scenario
 from papf.pipeline.vehicles import HolonomicVehicle
-from papf.pipeline.world import World
+from papf.pipeline.world import World, nearest_squared
 from papf.planning.collision import collision_probability
 from papf.tracking.oracle import OracleTracker
 from papf.tracking.sensors import RangeBearingSensor
@@ -29,11 +30,19 @@ from papf.tracking.sensors import RangeBearingSensor
 
 @dataclass(frozen=True, eq=False)
 class Episode:
-    """The tables of one episode: ``steps`` (one row per step) and ``summary`` (one row,
-    as a dict of plain values; ``pandas.DataFrame([summary])`` makes it a table)."""
+    """The tables of one episode: ``summary`` (one row, as a dict of plain values;
+    ``pandas.DataFrame([summary])`` makes it a table) and ``steps`` (one row per step,
+    made from the recording when first asked for: a grid that keeps no steps never
+    builds it)."""
 
-    steps: pd.DataFrame
     summary: dict
+    recording: Recording
+    spans: list
+    arrays: evaluation.StepArrays
+
+    @cached_property
+    def steps(self) -> pd.DataFrame:
+        return evaluation.steps_table(self.recording, self.spans, self.arrays)
 
 
 def episode_generator(seed) -> np.random.Generator:
@@ -110,8 +119,7 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
         estimates = tracker.update(k * dt, pose, scan)
         means, covs = estimates.for_planner()
         if n and not collided:
-            gap = truth - position
-            collided = bool(np.min(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1]) <= collision_r2)
+            collided = nearest_squared(truth, state.x, state.y) <= collision_r2
         done = reached or collided or k == limit
         cmd = None
         if not done:
@@ -140,9 +148,10 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
     rec.reached, rec.collided, rec.final_state = reached, collided, state
     rec.deterministic = sensor is None and planner_rng.bit_generator.state == planner_state
     spans = evaluation.paired_spans(rec)
-    steps = evaluation.steps_table(rec, spans)
+    arrays = evaluation.step_arrays(rec, spans)
     names = {"planner": plans.name, "tracker": tracks.name, "vehicle": drives.name}
-    summary = evaluation.summary(rec, steps, scenario, names=names, seed=seed,
+    summary = evaluation.summary(rec, scenario, names=names, seed=seed,
                                  rules=OutcomeRules() if outcome_rules is None else outcome_rules,
-                                 tracker_report=tracker_contract.diagnostics(tracker, tracks.reports), spans=spans)
-    return Episode(steps, summary)
+                                 tracker_report=tracker_contract.diagnostics(tracker, tracks.reports), spans=spans,
+                                 arrays=arrays)
+    return Episode(summary, rec, spans, arrays)

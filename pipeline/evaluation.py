@@ -5,6 +5,7 @@ runs inside the loop; the columns are those of :mod:`papf.pipeline.schema`."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -81,8 +82,21 @@ def tracking_metrics(rec, spans) -> dict:
             "track_breaks": metrics.track_breaks(paired_ids), "false_tracks": len(false)}
 
 
-def steps_table(rec, spans=None) -> pd.DataFrame:
-    """The per-step table (:data:`papf.pipeline.schema.STEP_COLUMNS`) of a recording."""
+@dataclass(frozen=True)
+class StepArrays:
+    """The estimates as the per-step table pairs them with the true obstacles: the paired
+    estimate's mean (rows, n, 2) and covariance (rows, n, 2, 2) and its p_i (rows, n), NaN
+    where no confirmed track follows the obstacle; the confirmed tracks and p_any per step."""
+
+    est: np.ndarray
+    est_cov: np.ndarray
+    p: np.ndarray
+    tracks: np.ndarray
+    p_any: np.ndarray
+
+
+def step_arrays(rec, spans=None) -> StepArrays:
+    """:class:`StepArrays` of a recording."""
     rows, n = rec.rows, rec.n
     est = np.full((rows, n, 2), np.nan)
     est_cov = np.full((rows, n, 2, 2), np.nan)
@@ -95,13 +109,21 @@ def steps_table(rec, spans=None) -> pd.DataFrame:
             est_cov[start:end, i] = estimates.covs[j]
             p[start:end, i] = [rec.p[k][c] for k in range(start, end)]
     p_any = np.array([union_risk(rec.p[k]) for k in range(rows)], float)
+    return StepArrays(est, est_cov, p, tracks, p_any)
+
+
+def steps_table(rec, spans=None, arrays: StepArrays | None = None) -> pd.DataFrame:
+    """The per-step table (:data:`papf.pipeline.schema.STEP_COLUMNS`) of a recording."""
+    rows, n = rec.rows, rec.n
+    a = step_arrays(rec, spans) if arrays is None else arrays
+    est, est_cov, p = a.est, a.est_cov, a.p
     columns = {"step": np.arange(rows), "t": rec.t[:rows], "x": rec.xy[:rows, 0], "y": rec.xy[:rows, 1],
                "heading": rec.heading[:rows], "heading_command": rec.command[:rows]}
     for i in range(n):
         columns[f"p_{i + 1}"] = p[:, i]
-    columns["p_any"] = p_any
+    columns["p_any"] = a.p_any
     columns["force_x"], columns["force_y"] = rec.force[:rows, 0], rec.force[:rows, 1]
-    columns["tracks"] = tracks
+    columns["tracks"] = a.tracks
     columns["detections"] = rec.detections[:rows]
     for i in range(n):
         s = i + 1
@@ -113,18 +135,23 @@ def steps_table(rec, spans=None) -> pd.DataFrame:
     return pd.DataFrame(columns)
 
 
-def summary(rec, steps: pd.DataFrame, scenario, *, names: dict, seed, rules, tracker_report: dict,
-            spans=None) -> dict:
-    """The runs-table row (:data:`papf.pipeline.schema.RUN_COLUMNS`) of a recording and
-    its steps: ``names`` the planner, tracker and vehicle names, ``tracker_report`` what
-    the tracker's ``diagnostics()`` gave (a column it does not give takes its declared
-    ``absent`` value)."""
+def summary(rec, scenario, *, names: dict, seed, rules, tracker_report: dict, spans=None,
+            arrays: StepArrays | None = None) -> dict:
+    """The runs-table row (:data:`papf.pipeline.schema.RUN_COLUMNS`) of a recording:
+    ``names`` the planner, tracker and vehicle names, ``tracker_report`` what the tracker's
+    ``diagnostics()`` gave (a column it does not give takes its declared ``absent``
+    value); ``spans`` and ``arrays`` as made by :func:`paired_spans` and
+    :func:`step_arrays` when the caller has them."""
     dt, k = rec.dt, rec.rows - 1
+    spans = paired_spans(rec) if spans is None else spans
+    arrays = step_arrays(rec, spans) if arrays is None else arrays
     goal = np.asarray(scenario.goal, float)
     state = rec.final_state
-    goal_distance = np.hypot(steps["x"].to_numpy() - goal[0], steps["y"].to_numpy() - goal[1])
+    xy = rec.xy[:rec.rows]
+    command = rec.command[:rec.rows]
+    goal_distance = np.hypot(xy[:, 0] - goal[0], xy[:, 1] - goal[1])
     outcome = rules.classify(reached=rec.reached, collided=rec.collided, goal_distance=goal_distance,
-                             command=steps["heading_command"].to_numpy(), dt=dt)
+                             command=command, dt=dt)
     row = {
         "scenario": scenario.name,
         "planner": names["planner"],
@@ -137,14 +164,16 @@ def summary(rec, steps: pd.DataFrame, scenario, *, names: dict, seed, rules, tra
         "time_to_goal_s": float(k * dt) if rec.reached else float("nan"),
         "final_distance_m": float(math.hypot(state.x - goal[0], state.y - goal[1])),
     }
-    row.update(metrics.episode_metrics(steps, rec.n, dt, scenario.danger_radius, rec.first_scan))
-    row.update(tracking_metrics(rec, paired_spans(rec) if spans is None else spans))
+    truth = rec.truth[:rec.rows]
+    row.update(metrics.episode_metrics(xy, command, arrays.p_any, truth, arrays.est - truth, arrays.est_cov, dt,
+                                       scenario.danger_radius, rec.first_scan))
+    row.update(tracking_metrics(rec, spans))
     row.update(metrics.safety_metrics(row["min_clearance_m"], scenario))
     row["spl"] = metrics.spl(rec.reached, row["path_length_m"], scenario.start, scenario.goal)
     # the path cannot depend on the drawn world when the planner saw no measurement and drew
     # no random number: every replicate then drives it, and its prior risk is the cell's rate
     row["deterministic_path"] = bool(rec.deterministic)
-    row.update(metrics.prior_path_risk(steps, scenario) if rec.deterministic else metrics.NO_PRIOR_RISK)
+    row.update(metrics.prior_path_risk(xy, scenario) if rec.deterministic else metrics.NO_PRIOR_RISK)
     row.update(descriptors.cached_world_descriptors(scenario.start, scenario.goal, rec.truth[0],
                                                     scenario.danger_radius, scenario.collision_radius))
     row["spl_safe"] = metrics.spl(rec.reached, row["path_length_m"], scenario.start, scenario.goal,

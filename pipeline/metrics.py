@@ -24,9 +24,10 @@ def heading_variation(heading: np.ndarray) -> float:
 
 def position_errors(steps: pd.DataFrame, n: int):
     """Per step and obstacle: the estimate error e = μ̂ − x_true (steps, n, 2) and the
-    position covariance (steps, n, 2, 2); NaN where no confirmed track follows it."""
-    def block(prefix):  # (steps, n) from the columns prefix_1 … prefix_n, in one pass
-        return steps[[f"{prefix}_{i + 1}" for i in range(n)]].to_numpy(float).reshape(len(steps), n)
+    position covariance (steps, n, 2, 2), from a per-step table; NaN where no confirmed
+    track follows it."""
+    def block(prefix):  # (steps, n) from the columns prefix_1 … prefix_n
+        return np.stack([steps[f"{prefix}_{i + 1}"].to_numpy(float) for i in range(n)], axis=1).reshape(len(steps), n)
 
     err = np.stack([block("est_x") - block("truth_x"), block("est_y") - block("truth_y")], axis=-1)
     sxx, sxy, syy = block("est_sxx"), block("est_sxy"), block("est_syy")
@@ -43,22 +44,23 @@ def nees(err: np.ndarray, cov: np.ndarray) -> np.ndarray:
     return (syy * ex * ex - 2 * sxy * ex * ey + sxx * ey * ey) / det
 
 
-def episode_metrics(steps: pd.DataFrame, n: int, dt: float, danger_radius: float, first_scan) -> dict:
-    """The summary metrics of one episode from its per-step table."""
-    x, y = steps["x"].to_numpy(), steps["y"].to_numpy()
-    p_any = steps["p_any"].to_numpy()
+def episode_metrics(xy, command, p_any, truth, err, cov, dt: float, danger_radius: float, first_scan) -> dict:
+    """The summary metrics of one episode from its per-step arrays: the vehicle's
+    positions (steps, 2), heading commands (steps,), p_any (steps,), the true positions
+    (steps, n, 2), the paired estimates' errors (steps, n, 2) and covariances
+    (steps, n, 2, 2), NaN where no confirmed track follows an obstacle."""
+    x, y = xy[:, 0], xy[:, 1]
+    n = truth.shape[1]
     moving = p_any[:-1]  # the risk over the steps the vehicle moved through
     out = {
         "path_length_m": path_length(x, y),
         "max_p_any": float(np.max(p_any)),
         "mean_p_any": float(np.mean(moving)) if len(moving) else float(p_any[0]),
         "integrated_risk_s": float(np.sum(moving) * dt),
-        "heading_variation_rad": heading_variation(steps["heading_command"].to_numpy()),
+        "heading_variation_rad": heading_variation(command),
     }
     if n:
-        tx = np.stack([steps[f"truth_x_{i + 1}"] for i in range(n)], axis=1)
-        ty = np.stack([steps[f"truth_y_{i + 1}"] for i in range(n)], axis=1)
-        clearance = np.hypot(tx - x[:, None], ty - y[:, None]).min(axis=1)
+        clearance = np.hypot(truth[..., 0] - x[:, None], truth[..., 1] - y[:, None]).min(axis=1)
         out["min_clearance_m"] = float(clearance.min())
         # sampling periods with a true obstacle within R_s
         out["time_in_danger_s"] = float(np.count_nonzero(clearance <= danger_radius) * dt)
@@ -66,7 +68,6 @@ def episode_metrics(steps: pd.DataFrame, n: int, dt: float, danger_radius: float
         out["min_clearance_m"] = float("inf")
         out["time_in_danger_s"] = 0.0
     out["entered_danger_zone"] = bool(out["min_clearance_m"] <= danger_radius)
-    err, cov = position_errors(steps, n)
     start = 0 if first_scan is None else first_scan
     err, cov = err[start:], cov[start:]
     values = nees(err, cov)
@@ -100,13 +101,14 @@ def spl(reached: bool, path_length: float, start, goal, reference: float | None 
 NO_PRIOR_RISK = {"prior_danger_p": float("nan"), "prior_collision_p": float("nan")}
 
 
-def prior_path_risk(steps: pd.DataFrame, scenario) -> dict:
+def prior_path_risk(path: np.ndarray, scenario) -> dict:
     """The probability under the scenario's prior that a true obstacle comes within R_s
     (``prior_danger_p``) and within the collision radius (``prior_collision_p``) of this
-    episode's path (:mod:`papf.pipeline.path_risk`); NaN for moving obstacles."""
+    episode's path, its (steps, 2) positions (:mod:`papf.pipeline.path_risk`); NaN for
+    moving obstacles."""
     if any(o.moving for o in scenario.obstacles):
         return dict(NO_PRIOR_RISK)
-    path = steps[["x", "y"]].to_numpy(float)
+    path = np.asarray(path, float)
     return {"prior_danger_p": path_probability(path, scenario.obstacles, scenario.danger_radius),
             "prior_collision_p": path_probability(path, scenario.obstacles, scenario.collision_radius)}
 

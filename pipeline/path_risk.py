@@ -108,7 +108,9 @@ def obstacle_path_probability(path: np.ndarray, mean, cov, radius: float, nodes:
     nodes = nodes + (nodes % 2 == 0)  # Simpson needs an odd count
     ys = np.linspace(low, high, nodes)
     cx = mean[0] + slope * (ys - mean[1])
-    masses = _line_masses(np.ascontiguousarray(path[:, 0]), np.ascontiguousarray(path[:, 1]), float(radius),
+    # only the points whose disk reaches the band of lines (the others meet none of them)
+    near = path[(path[:, 1] >= low - radius) & (path[:, 1] <= high + radius)]
+    masses = _line_masses(np.ascontiguousarray(near[:, 0]), np.ascontiguousarray(near[:, 1]), float(radius),
                           ys, cx, math.sqrt(sx2))
     density = np.exp(-0.5 * ((ys - mean[1]) / sigma_y) ** 2) / (sigma_y * math.sqrt(2 * math.pi))
     h = (high - low) / (nodes - 1)

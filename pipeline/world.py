@@ -2,7 +2,23 @@
 
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
+
+
+@numba.njit(cache=True)
+def nearest_squared(positions, x, y):
+    """The least squared distance from (x, y) to the rows of ``positions`` (n, 2); inf
+    when there are none."""
+    best = math.inf
+    for i in range(positions.shape[0]):
+        dx, dy = positions[i, 0] - x, positions[i, 1] - y
+        d2 = dx * dx + dy * dy
+        if d2 < best:
+            best = d2
+    return best
 
 
 class World:

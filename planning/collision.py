@@ -10,10 +10,11 @@ first does not certify. See ``docs/collision-probability.md``.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from papf.planning import general, rays
-from papf.planning.validation import check_batch, check_covariance, check_radius, check_vectors
+from papf.planning.validation import _batch_defect, check_batch, check_covariance, check_radius, check_vectors
 
 
 def _prepare(mu_rel, cov, radius):
@@ -83,6 +84,88 @@ def _gradient(mu, cov, radius):
         if status.any():
             _raise_outside(status, mu, cov, radius)
     return grad
+
+
+@numba.njit(cache=True)
+def _risk_kernel(mu, cov, r, p, q):
+    """p and q = 1 − p of a flat batch in one compiled pass: the defect of the inputs
+    (:func:`papf.planning.validation._batch_defect`), the ray rule, the general method
+    for the cases it does not certify, and q computed directly where p > 1/2 (as
+    :func:`collision_probability` with and without ``complement``). Returns (argument,
+    code, index) of the first defect, or (3, status, index) of the first case the general
+    method could not certify, or (−1, 0, −1). ``r`` is the one radius of every case."""
+    radius = np.empty(mu.shape[0])
+    radius[:] = r
+    argument, code, index = _batch_defect(mu, cov, radius)
+    if argument >= 0:
+        return argument, code, index
+    n = radius.shape[0]
+    certified = np.empty(n, dtype=np.bool_)
+    rays.probability(mu, cov, radius, False, p, certified)
+    for i in range(n):
+        if not certified[i]:
+            value, _, status = general.probability_case(mu[i, 0], mu[i, 1], cov[i, 0, 0], cov[i, 0, 1], cov[i, 1, 1],
+                                                        radius[i])
+            if status != general.OK:
+                return 3, status, i
+            p[i] = value
+    for i in range(n):
+        q[i] = 1.0 - p[i]
+    high = 0
+    for i in range(n):
+        if p[i] > 0.5:
+            high += 1
+    if high:  # q where p > 1/2, as a batch of those cases alone (the complement's own call)
+        rows = np.empty(high, dtype=np.int64)
+        j = 0
+        for i in range(n):
+            if p[i] > 0.5:
+                rows[j] = i
+                j += 1
+        sub_mu, sub_cov, sub_r = mu[rows], cov[rows], radius[rows]
+        sub_q = np.empty(high)
+        sub_ok = np.empty(high, dtype=np.bool_)
+        rays.probability(sub_mu, sub_cov, sub_r, True, sub_q, sub_ok)
+        for j in range(high):
+            i = rows[j]
+            if sub_ok[j]:
+                q[i] = sub_q[j]
+            else:
+                value, other, status = general.probability_case(mu[i, 0], mu[i, 1], cov[i, 0, 0], cov[i, 0, 1],
+                                                                cov[i, 1, 1], radius[i])
+                if status != general.OK:
+                    return 3, status, i
+                q[i] = other
+    return -1, 0, -1
+
+
+def risk_and_complement(mu_rel: np.ndarray, cov: np.ndarray, radius: float):
+    """(p, q) of eq. (12) for the planner's call, (n, 2) relative means, (n, 2, 2)
+    covariances and one radius, in one compiled pass; the same values as
+    ``collision_probability`` and, where p > 1/2, ``collision_probability(...,
+    complement=True)`` (q = 1 − p elsewhere), and the same ValueErrors."""
+    if not (isinstance(mu_rel, np.ndarray) and isinstance(cov, np.ndarray) and mu_rel.ndim == 2
+            and mu_rel.shape[1] == 2 and cov.shape == (mu_rel.shape[0], 2, 2) and np.isscalar(radius)
+            and mu_rel.dtype == float and cov.dtype == float):
+        p = collision_probability(mu_rel, cov, radius)
+        q = 1.0 - p
+        high = p > 0.5
+        if high.any():
+            q[high] = collision_probability(np.asarray(mu_rel)[high], np.asarray(cov)[high], radius, complement=True)
+        return p, q
+    n = mu_rel.shape[0]
+    mu, cov = np.ascontiguousarray(mu_rel), np.ascontiguousarray(cov)
+    p, q = np.empty(n), np.empty(n)
+    argument, code, index = _risk_kernel(mu, cov, float(radius), p, q)
+    if argument < 0:
+        return p, q
+    radii = np.full(n, float(radius))
+    if argument == 3:
+        status = np.zeros(n, dtype=np.int8)
+        status[index] = code
+        _raise_outside(status, mu, cov, radii)
+    check_batch(mu, cov, radii)  # names the defect
+    raise AssertionError("unreachable: the kernel found a defect that check_batch does not")
 
 
 def collision_probability(mu_rel, cov, radius, *, complement: bool = False):

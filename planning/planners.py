@@ -69,16 +69,20 @@ class ProbabilisticAPF(Planner):
 
     def command(self, position, heading, goal, means, covs, rng):
         # (eq. (12) checks the estimates: a NaN mean is its ValueError, as for every planner)
-        force = potentials.attraction_force(position, goal, self.epsilon)
         p = _NO_OBSTACLES
-        if len(means):
-            if self.exact:
-                p, q, grad = potentials.risk_gradient(position, means, covs, self.safety_radius)
-                repulsion = potentials.exact_repulsion(grad, q, self.eta_p)
-            else:
-                p, q = potentials.relative_risk(position, means, covs, self.safety_radius)
-                repulsion = potentials.paper_repulsion(position, means, covs, p, q, self.eta_p)
-            force = force + repulsion.sum(axis=0)  # eq. (18): F_total = F_att + Σ F_rep,i
+        if not len(means):
+            force = potentials.attraction_force(position, goal, self.epsilon)
+        elif self.exact:
+            p, q, grad = potentials.risk_gradient(position, means, covs, self.safety_radius)
+            repulsion = potentials.exact_repulsion(grad, q, self.eta_p)
+            # eq. (18): F_total = F_att + Σ F_rep,i
+            force = potentials.attraction_force(position, goal, self.epsilon) + repulsion.sum(axis=0)
+        else:
+            means, covs = np.asarray(means, float), np.asarray(covs, float)
+            p, q = potentials.relative_risk(position, means, covs, self.safety_radius)
+            # eq. (17) + eq. (16) summed, eq. (18), compiled
+            force = np.array(potentials.paper_field(float(position[0]), float(position[1]), float(goal[0]),
+                                                    float(goal[1]), self.epsilon, means, covs, p, q, self.eta_p))
         return Command(potentials.heading_from_force(force, heading), force, p)
 
 

@@ -8,9 +8,10 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
-from papf.planning.collision import collision_probability, collision_probability_gradient
+from papf.planning.collision import collision_probability, collision_probability_gradient, risk_and_complement
 
 # The repulsion of eq. (14)–(16) carries 1/(1 − p). Where the danger zone almost surely
 # holds the obstacle, q = 1 − p is floored here: the force then stops growing (it is
@@ -47,6 +48,24 @@ def paper_repulsion(position, means, covs, p, q, eta_p):
     force[:, 0] = gain * (c * ax - b * ay)
     force[:, 1] = gain * (a * ay - b * ax)
     return force
+
+
+@numba.njit(cache=True)
+def paper_field(px, py, gx, gy, epsilon, means, covs, p, q, eta_p):
+    """eq. (18) of the paper's PAPF, F_att + Σ_i F_rep,i with eq. (17) and
+    :func:`paper_repulsion`, in one compiled pass for the planner's step: (F_x, F_y).
+    The same operations in the same order as those NumPy functions, so the same bits."""
+    fx = fy = 0.0
+    for i in range(means.shape[0]):
+        a, b, c = covs[i, 0, 0], covs[i, 0, 1], covs[i, 1, 1]
+        gain = (eta_p * p[i]) / (max(q[i], MIN_COMPLEMENT) * (a * c - b * b))
+        ax, ay = px - means[i, 0], py - means[i, 1]
+        rx, ry = gain * (c * ax - b * ay), gain * (a * ay - b * ax)
+        if i == 0:
+            fx, fy = rx, ry
+        else:
+            fx, fy = fx + rx, fy + ry
+    return epsilon * (gx - px) + fx, epsilon * (gy - py) + fy
 
 
 def exact_repulsion(grad_p, q, eta_p):
@@ -86,9 +105,7 @@ def complement(rel, covs, radius, p):
 
 def relative_risk(position, means, covs, radius):
     """p_i and q_i = 1 − p_i for every obstacle, eq. (12)."""
-    rel = means - np.asarray(position, float)
-    p = collision_probability(rel, covs, radius)
-    return p, complement(rel, covs, radius, p)
+    return risk_and_complement(means - np.asarray(position, float), covs, radius)
 
 
 def risk_gradient(position, means, covs, radius):

@@ -291,3 +291,32 @@ def numpy_code_path():
         return None if scan is None else NumpyScan(**{f: getattr(scan, f) for f in Scan.__dataclass_fields__})
 
     return NumpyGNNAssociator(), convert
+
+
+def numpy_papf_command(planner, position, heading, goal, means, covs):
+    """The paper's PAPF step as it was before the compiled one (today's code path in the
+    benchmark): eq. (12) and its complement by two calls of ``collision_probability``, eq.
+    (16) by the NumPy ``paper_repulsion``, eq. (17), and eq. (18) as a NumPy sum."""
+    from papf.planning import potentials
+    from papf.planning.planners import Command
+
+    force = potentials.attraction_force(position, goal, planner.epsilon)
+    rel = means - np.asarray(position, float)
+    p = potentials.collision_probability(rel, covs, planner.safety_radius)
+    q = potentials.complement(rel, covs, planner.safety_radius, p)
+    force = force + potentials.paper_repulsion(position, means, covs, p, q, planner.eta_p).sum(axis=0)
+    return Command(potentials.heading_from_force(force, heading), force, p)
+
+
+def numpy_papf():
+    """A ProbabilisticAPF whose step is :func:`numpy_papf_command`."""
+    from dataclasses import dataclass
+
+    from papf.planning.planners import ProbabilisticAPF
+
+    @dataclass(frozen=True)
+    class NumpyPAPF(ProbabilisticAPF):
+        def command(self, position, heading, goal, means, covs, rng):
+            return numpy_papf_command(self, position, heading, goal, means, covs)
+
+    return NumpyPAPF()

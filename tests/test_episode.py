@@ -122,3 +122,23 @@ def test_outcome_labels():
                           command=np.zeros(60), dt=0.1) == "timeout"
     with pytest.raises(ValueError, match="window_s"):
         OutcomeRules(window_s=0.0)
+
+
+def test_the_steps_table_is_made_only_when_asked_for_and_then_once():
+    # a grid that keeps no steps never pays for the table; the row is made from the arrays
+    ep = run_episode(get_scenario("paper-case1"), ProbabilisticAPF(), seed=0, max_steps=30)
+    assert "steps" not in ep.__dict__
+    steps = ep.steps
+    assert ep.steps is steps and len(steps) == ep.summary["steps"] + 1
+    gap = np.hypot(steps.filter(like="truth_x_").to_numpy() - steps[["x"]].to_numpy(),
+                   steps.filter(like="truth_y_").to_numpy() - steps[["y"]].to_numpy())
+    assert ep.summary["min_clearance_m"] == gap.min()
+
+
+def test_nearest_squared_is_the_least_squared_distance():
+    from papf.pipeline.world import nearest_squared
+
+    rng = np.random.default_rng(3)
+    points = rng.normal(size=(7, 2)) * 10
+    assert nearest_squared(points, 1.5, -2.0) == np.min(np.sum((points - [1.5, -2.0]) ** 2, axis=1))
+    assert nearest_squared(np.empty((0, 2)), 0.0, 0.0) == np.inf

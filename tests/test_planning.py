@@ -207,3 +207,61 @@ def test_risk_sampling_keeps_the_risk_bound_when_it_can():
                             (dict(candidates=2), "candidates")]:
         with pytest.raises(ValueError, match=message):
             RiskSampling(**kwargs)
+
+
+def test_the_compiled_papf_step_gives_the_bits_of_the_numpy_step():
+    # risk_and_complement and paper_field against two collision_probability calls, the
+    # NumPy paper_repulsion and a NumPy sum, on cases of the whole domain (some taken by the
+    # general method, some with p > 1/2 where q is its own integral)
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from references import numpy_papf_command, random_cases
+
+    from papf.planning.collision import risk_and_complement
+
+    rng = np.random.default_rng(5)
+    planner = ProbabilisticAPF()
+    general_cases = high = 0
+    for _ in range(300):
+        k = int(rng.integers(1, 6))
+        mu, cov, radius = random_cases(rng, k, max_condition=1e3, radius_range=(0.1, 30.0))
+        cov = 0.5 * (cov + cov.transpose(0, 2, 1))
+        position = rng.normal(size=2) * 3
+        means = mu + position
+        for r in (float(radius[0]), planner.safety_radius):
+            p, q = risk_and_complement(means - position, cov, r)
+            want_p = collision_probability(means - position, cov, r)
+            want_q = 1.0 - want_p
+            big = want_p > 0.5
+            if big.any():
+                want_q[big] = collision_probability((means - position)[big], cov[big], r, complement=True)
+            np.testing.assert_array_equal(p, want_p)
+            np.testing.assert_array_equal(q, want_q)
+            high += int(big.sum())
+        got = planner.command(position, 0.3, np.array([30.0, 30.0]), means, cov, None)
+        want = numpy_papf_command(planner, position, 0.3, np.array([30.0, 30.0]), means, cov)
+        np.testing.assert_array_equal(got.force, want.force)
+        np.testing.assert_array_equal(got.probabilities, want.probabilities)
+        assert got.heading == want.heading
+        eig = np.linalg.eigvalsh(cov)
+        general_cases += int(np.sum(eig[:, 1] > 50 * eig[:, 0]))
+    assert general_cases > 50 and high > 50  # both branches were met
+
+
+@pytest.mark.parametrize("means, covs, message", [
+    (np.array([[np.nan, 1.0]]), O1_COV, "mu_rel holds NaN"),
+    (O1_MEAN, np.array([[[1.0, 2.0], [2.0, 1.0]]]), "cov is not positive definite"),
+    (O1_MEAN, np.array([[[1.0, 0.5], [0.2, 1.0]]]), "cov is not symmetric"),
+])
+def test_the_compiled_papf_step_names_a_bad_estimate(means, covs, message):
+    with pytest.raises(ValueError, match=message):
+        ProbabilisticAPF().command(np.zeros(2), 0.0, np.array([30.0, 30.0]), means, covs, None)
+
+
+def test_the_compiled_papf_step_refuses_a_case_beyond_the_certified_domain():
+    # R/σ_minor > 1e5: the general method's limit, as for collision_probability
+    cov = np.array([[[1e-12, 0.0], [0.0, 1.0]]])
+    with pytest.raises(ValueError, match="certified"):
+        ProbabilisticAPF().command(np.zeros(2), 0.0, np.array([30.0, 30.0]), np.array([[0.5, 0.0]]), cov, None)

@@ -95,6 +95,9 @@ def _finite(*values) -> bool:
 
 def _finite_pose(pose) -> bool:
     """Whether ``pose`` is three finite numbers (checked in scalar arithmetic: once a step)."""
+    if isinstance(pose, np.ndarray) and pose.shape == (3,) and pose.dtype == float:
+        x, y, heading = pose.tolist()
+        return math.isfinite(x) and math.isfinite(y) and math.isfinite(heading)
     try:
         pose = np.asarray(pose, dtype=float)
     except (TypeError, ValueError):
