@@ -18,7 +18,6 @@ import zlib
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from papf.pipeline.outcomes import OUTCOMES
 from papf.pipeline.schema import SUMMARY
@@ -42,6 +41,8 @@ def rate_interval(successes: int, n: int) -> tuple[float, float]:
     """Clopper–Pearson (exact binomial) 95 % interval."""
     if n == 0:
         return float("nan"), float("nan")
+    from scipy import stats  # (a second to import: only the commands that summarise pay it)
+
     ci = stats.binomtest(int(successes), int(n)).proportion_ci(confidence_level=CONFIDENCE, method="exact")
     return float(ci.low), float(ci.high)
 

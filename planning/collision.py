@@ -139,14 +139,66 @@ def _risk_kernel(mu, cov, r, p, q):
     return -1, 0, -1
 
 
+@numba.njit(cache=True)
+def _risk_gradient_kernel(mu, cov, r, p, q, grad):
+    """:func:`_risk_kernel` and ∇_p p (the ray rule's boundary integral, the general
+    method where it does not certify itself) in one compiled pass."""
+    argument, code, index = _risk_kernel(mu, cov, r, p, q)
+    if argument >= 0:
+        return argument, code, index
+    n = mu.shape[0]
+    radius = np.empty(n)
+    radius[:] = r
+    certified = np.empty(n, dtype=np.bool_)
+    rays.gradient(mu, cov, radius, grad, certified)
+    for i in range(n):
+        if not certified[i]:
+            gx, gy, status = general.gradient_case(mu[i, 0], mu[i, 1], cov[i, 0, 0], cov[i, 0, 1], cov[i, 1, 1], r)
+            if status != general.OK:
+                return 3, status, i
+            grad[i, 0], grad[i, 1] = gx, gy
+    return -1, 0, -1
+
+
+def _planner_batch(mu_rel, cov, radius) -> bool:
+    """Whether the arguments are the planner's call: (n, 2) and (n, 2, 2) float arrays and one radius."""
+    return (isinstance(mu_rel, np.ndarray) and isinstance(cov, np.ndarray) and mu_rel.ndim == 2
+            and mu_rel.shape[1] == 2 and cov.shape == (mu_rel.shape[0], 2, 2) and np.isscalar(radius)
+            and mu_rel.dtype == float and cov.dtype == float)
+
+
+def _raise_defect(argument, code, index, mu, cov, radius):
+    """The ValueError of a defect or an uncertified case the planner kernels reported."""
+    radii = np.full(mu.shape[0], float(radius))
+    if argument == 3:
+        status = np.zeros(mu.shape[0], dtype=np.int8)
+        status[index] = code
+        _raise_outside(status, mu, cov, radii)
+    check_batch(mu, cov, radii)  # names the defect
+    raise AssertionError("unreachable: the kernel found a defect that check_batch does not")
+
+
+def risk_and_gradient(mu_rel: np.ndarray, cov: np.ndarray, radius: float):
+    """(p, q, ∇_p p) for the planner's call, as :func:`risk_and_complement` and
+    ``collision_probability_gradient``, in one compiled pass."""
+    if not _planner_batch(mu_rel, cov, radius):
+        p, q = risk_and_complement(mu_rel, cov, radius)
+        return p, q, collision_probability_gradient(mu_rel, cov, radius)
+    n = mu_rel.shape[0]
+    mu, cov = np.ascontiguousarray(mu_rel), np.ascontiguousarray(cov)
+    p, q, grad = np.empty(n), np.empty(n), np.empty((n, 2))
+    argument, code, index = _risk_gradient_kernel(mu, cov, float(radius), p, q, grad)
+    if argument >= 0:
+        _raise_defect(argument, code, index, mu, cov, radius)
+    return p, q, grad
+
+
 def risk_and_complement(mu_rel: np.ndarray, cov: np.ndarray, radius: float):
     """(p, q) of eq. (12) for the planner's call, (n, 2) relative means, (n, 2, 2)
     covariances and one radius, in one compiled pass; the same values as
     ``collision_probability`` and, where p > 1/2, ``collision_probability(...,
     complement=True)`` (q = 1 − p elsewhere), and the same ValueErrors."""
-    if not (isinstance(mu_rel, np.ndarray) and isinstance(cov, np.ndarray) and mu_rel.ndim == 2
-            and mu_rel.shape[1] == 2 and cov.shape == (mu_rel.shape[0], 2, 2) and np.isscalar(radius)
-            and mu_rel.dtype == float and cov.dtype == float):
+    if not _planner_batch(mu_rel, cov, radius):
         p = collision_probability(mu_rel, cov, radius)
         q = 1.0 - p
         high = p > 0.5
@@ -157,15 +209,9 @@ def risk_and_complement(mu_rel: np.ndarray, cov: np.ndarray, radius: float):
     mu, cov = np.ascontiguousarray(mu_rel), np.ascontiguousarray(cov)
     p, q = np.empty(n), np.empty(n)
     argument, code, index = _risk_kernel(mu, cov, float(radius), p, q)
-    if argument < 0:
-        return p, q
-    radii = np.full(n, float(radius))
-    if argument == 3:
-        status = np.zeros(n, dtype=np.int8)
-        status[index] = code
-        _raise_outside(status, mu, cov, radii)
-    check_batch(mu, cov, radii)  # names the defect
-    raise AssertionError("unreachable: the kernel found a defect that check_batch does not")
+    if argument >= 0:
+        _raise_defect(argument, code, index, mu, cov, radius)
+    return p, q
 
 
 def collision_probability(mu_rel, cov, radius, *, complement: bool = False):

@@ -11,7 +11,7 @@ import math
 import numba
 import numpy as np
 
-from papf.planning.collision import collision_probability, collision_probability_gradient, risk_and_complement
+from papf.planning.collision import collision_probability, risk_and_complement, risk_and_gradient
 
 # The repulsion of eq. (14)–(16) carries 1/(1 − p). Where the danger zone almost surely
 # holds the obstacle, q = 1 − p is floored here: the force then stops growing (it is
@@ -110,6 +110,4 @@ def relative_risk(position, means, covs, radius):
 
 def risk_gradient(position, means, covs, radius):
     """p_i, q_i and ∇_p p_i for every obstacle."""
-    rel = means - np.asarray(position, float)
-    p, grad = collision_probability_gradient(rel, covs, radius, with_probability=True)
-    return p, complement(rel, covs, radius, p), grad
+    return risk_and_gradient(means - np.asarray(position, float), covs, radius)

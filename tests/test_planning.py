@@ -219,7 +219,7 @@ def test_the_compiled_papf_step_gives_the_bits_of_the_numpy_step():
     sys.path.insert(0, str(Path(__file__).parent))
     from references import numpy_papf_command, random_cases
 
-    from papf.planning.collision import risk_and_complement
+    from papf.planning.collision import collision_probability_gradient, risk_and_complement, risk_and_gradient
 
     rng = np.random.default_rng(5)
     planner = ProbabilisticAPF()
@@ -239,6 +239,10 @@ def test_the_compiled_papf_step_gives_the_bits_of_the_numpy_step():
                 want_q[big] = collision_probability((means - position)[big], cov[big], r, complement=True)
             np.testing.assert_array_equal(p, want_p)
             np.testing.assert_array_equal(q, want_q)
+            p, q, grad = risk_and_gradient(means - position, cov, r)
+            np.testing.assert_array_equal(p, want_p)
+            np.testing.assert_array_equal(q, want_q)
+            np.testing.assert_array_equal(grad, collision_probability_gradient(means - position, cov, r))
             high += int(big.sum())
         got = planner.command(position, 0.3, np.array([30.0, 30.0]), means, cov, None)
         want = numpy_papf_command(planner, position, 0.3, np.array([30.0, 30.0]), means, cov)
@@ -255,13 +259,15 @@ def test_the_compiled_papf_step_gives_the_bits_of_the_numpy_step():
     (O1_MEAN, np.array([[[1.0, 2.0], [2.0, 1.0]]]), "cov is not positive definite"),
     (O1_MEAN, np.array([[[1.0, 0.5], [0.2, 1.0]]]), "cov is not symmetric"),
 ])
-def test_the_compiled_papf_step_names_a_bad_estimate(means, covs, message):
+@pytest.mark.parametrize("exact", [False, True])
+def test_the_compiled_papf_step_names_a_bad_estimate(means, covs, message, exact):
     with pytest.raises(ValueError, match=message):
-        ProbabilisticAPF().command(np.zeros(2), 0.0, np.array([30.0, 30.0]), means, covs, None)
+        ProbabilisticAPF(exact=exact).command(np.zeros(2), 0.0, np.array([30.0, 30.0]), means, covs, None)
 
 
-def test_the_compiled_papf_step_refuses_a_case_beyond_the_certified_domain():
+@pytest.mark.parametrize("exact", [False, True])
+def test_the_compiled_papf_step_refuses_a_case_beyond_the_certified_domain(exact):
     # R/σ_minor > 1e5: the general method's limit, as for collision_probability
     cov = np.array([[[1e-12, 0.0], [0.0, 1.0]]])
     with pytest.raises(ValueError, match="certified"):
-        ProbabilisticAPF().command(np.zeros(2), 0.0, np.array([30.0, 30.0]), np.array([[0.5, 0.0]]), cov, None)
+        ProbabilisticAPF(exact=exact).command(np.zeros(2), 0.0, np.array([30.0, 30.0]), np.array([[0.5, 0.0]]), cov, None)

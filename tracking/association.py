@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
-from scipy.stats import chi2
+from scipy.special import chdtri
 
 from papf.tracking.gating import admission, innovation_distances, uncontended_pairs
 
@@ -28,7 +28,7 @@ class GNNAssociator:
     def __post_init__(self):
         if not 0 < self.gate_probability < 1:
             raise ValueError(f"gate_probability must be in (0, 1), got {self.gate_probability!r}")
-        object.__setattr__(self, "gate", float(chi2.ppf(self.gate_probability, 2)))
+        object.__setattr__(self, "gate", float(chdtri(2, 1.0 - self.gate_probability)))  # chi2.ppf(p, 2)
 
     def distances(self, means, covs, z, R, pose, *, with_log_det=False):
         """(n_tracks, n_detections) squared Mahalanobis distances of the innovations (and

@@ -17,7 +17,6 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from filterpy.kalman import ExtendedKalmanFilter, KalmanFilter, MerweScaledSigmaPoints, UnscentedKalmanFilter
 
 from papf.core.angles import wrap_scalar
 from papf.core.registry import Registry
@@ -33,6 +32,14 @@ from papf.tracking.measurements import (
 
 # Smallest eigenvalue a repaired covariance keeps, relative to its largest (and absolute).
 EIGENVALUE_FLOOR = 1e-9
+
+
+def _filterpy():
+    """filterpy.kalman, imported when the first filter is made (it imports scipy.stats: a
+    second that a process which tracks nothing, a summary or an oracle grid, need not pay)."""
+    from filterpy import kalman
+
+    return kalman
 
 
 @functools.lru_cache(maxsize=128)
@@ -131,7 +138,7 @@ class EKFFilter(_ColumnStateFilter):
 
     def __init__(self, model, x0, P0):
         self.model = model
-        self.kf = ExtendedKalmanFilter(dim_x=model.dim, dim_z=2)
+        self.kf = _filterpy().ExtendedKalmanFilter(dim_x=model.dim, dim_z=2)
         self.kf.x = np.asarray(x0, float).reshape(model.dim, 1)
         self.kf.P = np.array(P0, float)
 
@@ -153,8 +160,8 @@ class UKFFilter:
     def __init__(self, model, x0, P0, *, alpha=1.0, beta=2.0):
         self.model = model
         n = model.dim
-        points = MerweScaledSigmaPoints(n, alpha=alpha, beta=beta, kappa=max(3.0 - n, 0.0))
-        self.kf = UnscentedKalmanFilter(dim_x=n, dim_z=2, dt=1.0, hx=self._hx, fx=self._fx, points=points,
+        points = _filterpy().MerweScaledSigmaPoints(n, alpha=alpha, beta=beta, kappa=max(3.0 - n, 0.0))
+        self.kf = _filterpy().UnscentedKalmanFilter(dim_x=n, dim_z=2, dt=1.0, hx=self._hx, fx=self._fx, points=points,
                                         z_mean_fn=circular_mean, residual_z=measurement_residual)
         self.kf.x = np.asarray(x0, float).reshape(n).copy()
         self.kf.P = np.array(P0, float)
@@ -196,7 +203,7 @@ class ConvertedKFFilter(_ColumnStateFilter):
 
     def __init__(self, model, x0, P0):
         self.model = model
-        self.kf = KalmanFilter(dim_x=model.dim, dim_z=2)
+        self.kf = _filterpy().KalmanFilter(dim_x=model.dim, dim_z=2)
         self.kf.x = np.asarray(x0, float).reshape(model.dim, 1)
         self.kf.P = np.array(P0, float)
         self.kf.H = np.zeros((2, model.dim))

@@ -9,7 +9,7 @@ from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.stats import chi2
+from scipy.special import chdtri
 
 from papf.core.validation import check_positive_integer
 from papf.tracking.measurements import point_converted
@@ -112,7 +112,7 @@ class NISDivergenceReset:
         if not 0 < self.probability < 1:
             raise ValueError(f"nis_reset_probability must be in (0, 1), got {self.probability!r}")
         w = int(self.window)
-        object.__setattr__(self, "_limit", float(chi2.ppf(self.probability, 2 * w) / w))
+        object.__setattr__(self, "_limit", float(chdtri(2 * w, 1.0 - self.probability) / w))  # chi2.ppf(p, 2w)/w
 
     def diverged(self, track: Track, nis: float) -> bool:
         """Record the update's NIS; whether the track has diverged (then its window is cleared)."""
