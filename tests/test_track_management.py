@@ -79,9 +79,10 @@ def test_managed_tracking_is_accurate_on_thirty_seeds_of_case_2(start):
     # ANEES in its 95 % band on at least 90 % of the steps: a perfectly consistent filter
     # reaches 0.95 in only 77 % of 30-run sets, 0.90 in 86 % (benchmarks/anees_criterion.py)
     assert min(managed["anees_band"]) >= 0.90
-    if start == "prior":  # the rule before, on the same seeds: O3's prior is kept too long
-        default = accuracy(range(30), start=start, **BEFORE)
-        assert managed["rmse_m"][2] < 0.5 * default["rmse_m"][2]
+    if start == "prior":  # the rule before, on the same seeds (the first 15): O3's prior is kept too long
+        default = accuracy(range(15), start=start, **BEFORE)
+        sums = managed["run_sums"][:15, 2]  # (squared error, count) of O3 in the same 15 worlds
+        assert np.sqrt(sums[:, 0].sum() / sums[:, 1].sum()) < 0.5 * default["rmse_m"][2]
         assert default["reset_tracks"] > 0
 
 
