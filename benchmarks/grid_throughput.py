@@ -48,15 +48,34 @@ def run(replicates, *backend):
         return 10 * replicates / seconds, rss / 1024
 
 
+BURN = "import time; t = time.perf_counter(); s = 0\nfor i in range(10_000_000): s += i\nprint(time.perf_counter() - t)"
+
+
+def machine_ceiling(repeat=3) -> float:
+    """Work per second of two independent CPU-bound processes run together against one
+    alone (best of ``repeat``): what any two-worker backend can reach on this machine
+    (on a VM whose second core is shared it is below 2)."""
+    def together(k):
+        procs = [subprocess.Popen([sys.executable, "-c", BURN], stdout=subprocess.PIPE, text=True) for _ in range(k)]
+        return [float(p.communicate()[0]) for p in procs]
+
+    one = min(together(1)[0] for _ in range(repeat))
+    two = max(sum(one / t for t in together(2)) for _ in range(repeat))
+    return two
+
+
 def main():
     replicates = 1000  # 10 cells × 1000 = 10⁴ runs
+    ceiling = machine_ceiling()
+    print(f"this machine: two independent CPU-bound processes together do {ceiling:.2f}x the work of one")
     print(f"grid of {10 * replicates:,} short runs (oracle, 40 steps each)")
     one, _ = best(replicates, "--workers", "1")
     two, rss_big = best(replicates, "--workers", "2")
     dask, _ = best(replicates, "--dask", "local")
     print(f"  1 worker      {one:8.0f} runs/s")
-    print(f"  2 workers     {two:8.0f} runs/s   ({two / one:.2f}x one worker)")
-    print(f"  Dask local    {dask:8.0f} runs/s   ({dask / one:.2f}x one worker)")
+    print(f"  2 workers     {two:8.0f} runs/s   ({two / one:.2f}x one worker; {two / one / ceiling:.0%} of the machine's ceiling)")
+    print(f"  Dask local    {dask:8.0f} runs/s   ({dask / one:.2f}x one worker; {dask / one / ceiling:.0%} of the ceiling; "
+          f"{dask / two:.2f}x the pool)")
     _, rss_small = run(replicates // 5, "--workers", "2")
     print(f"  runner peak memory: {rss_small:.0f} MiB for {2 * replicates:,} runs, {rss_big:.0f} MiB for {10 * replicates:,}")
 

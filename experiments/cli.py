@@ -83,6 +83,15 @@ def _executor(args):
                 cluster, client = None, Client(args.dask, timeout="5s")
         except (OSError, TimeoutError, ValueError) as err:
             raise CommandLineError(f"papf: cannot reach Dask scheduler {args.dask!r}: {err}") from None
+        # every worker imports the runner now, as part of setting the cluster up, not inside
+        # its first chunk (a pool's workers are forked from this process, imports included)
+        try:
+            client.run(_import_runner)
+        except Exception as err:  # noqa: BLE001 - whatever a worker raised, one line
+            client.close()
+            if cluster is not None:
+                cluster.close()
+            raise CommandLineError(f"papf: a Dask worker cannot import papf: {type(err).__name__}: {err}") from None
 
         def close():
             client.close()
@@ -101,6 +110,11 @@ def _executor(args):
 
     # a function, so that the runner can replace a pool whose worker was killed
     return (lambda: ProcessPoolExecutor(max_workers=workers, initializer=_worker_signals)), lambda: None
+
+
+def _import_runner():
+    """In a Dask worker: import what a chunk of runs needs."""
+    import papf.experiments.runner  # noqa: F401
 
 
 def _worker_signals():

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from papf.planning import potentials
-from papf.planning.collision import collision_probability, collision_probability_gradient
+from papf.planning.collision import collision_probability, risk_and_gradient
 from papf.planning.prediction import predict_beliefs, velocity_arrays
 from papf.core.planner import Command, Planner
 from papf.core.validation import check_positive
@@ -270,14 +270,14 @@ def velocity_repulsion(position, heading, means, covs, motion, speed, horizon, h
     own = speed * np.array([np.cos(heading), np.sin(heading)])
     predicted, cov_t = predict_beliefs(means, covs, *motion, tau)  # (N, K, 2), (N, K, 2, 2)
     rel = predicted - position - own * tau[None, :, None]  # relative to the vehicle's predicted position
-    p = collision_probability(rel, cov_t, safety_radius)  # (N, K)
+    # (N, K): one flat batch, the planner's fast call
+    p = collision_probability(rel.reshape(-1, 2), cov_t.reshape(-1, 2, 2), safety_radius).reshape(rel.shape[:-1])
     worst = np.argmax(p, axis=1)
     ahead = np.flatnonzero(worst > 0)
     rows = np.concatenate([np.arange(n), ahead])  # the present of every obstacle, then the worst times ahead
     times = np.concatenate([np.zeros(n, int), worst[ahead]])
     rel_w, cov_w = np.ascontiguousarray(rel[rows, times]), np.ascontiguousarray(cov_t[rows, times])
-    p_w, grad = collision_probability_gradient(rel_w, cov_w, safety_radius, with_probability=True)
-    q_w = potentials.complement(rel_w, cov_w, safety_radius, p_w)
+    _, q_w, grad = risk_and_gradient(rel_w, cov_w, safety_radius)
     push = potentials.exact_repulsion(grad, q_w, eta_p)
     present, later = push[:n], push[n:]
     stronger = np.hypot(*later.T) > np.hypot(*present[ahead].T)

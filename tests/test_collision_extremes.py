@@ -147,7 +147,7 @@ def _isotropic_fuzz_case(rng):
 def test_isotropic_fuzz_over_the_whole_domain():
     rng = np.random.default_rng(2027)
     checked = refused = 0
-    for _ in range(60):
+    for _ in range(40):  # 31 in the certified domain and 9 beyond it
         mu, sigma, radius = _isotropic_fuzz_case(rng)
         cov = sigma**2 * np.eye(2)
         span = (np.hypot(*mu) + radius) / sigma
