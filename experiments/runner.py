@@ -37,8 +37,10 @@ from papf.pipeline.families import is_family
 
 IDENTITY = ("scenario", "planner", "tracker", "vehicle", "seed")  # already among the parameters
 ROW_HEAD = ("run_id", "cell_id", "cell_index", "replicate", "world_id", "spec_hash", "status", "error")
-# Rough seconds per step, by tracker, to size chunks to about a second of work.
+# Rough seconds per step, by tracker, and per run (building the stages and the row), to
+# size chunks to about a second of work.
 _STEP_COST = {"oracle": 4e-5, "ekf": 8e-4, "converted-kf": 8e-4, "ukf": 2e-3}
+_RUN_COST = 5e-3
 _TYPICAL_STEPS = 800
 _CHUNK_SECONDS = 1.0
 # A runs shard holds at most this many runs; finished runs wait in memory at most
@@ -320,7 +322,7 @@ class GridReport:
 def run_cost(cell: Cell) -> float:
     """Rough seconds of one run of ``cell``, from the tracker and the step limit."""
     steps = min(cell.get("run.max_steps") or _TYPICAL_STEPS, _TYPICAL_STEPS)
-    return _STEP_COST.get(str(cell.get("tracker.name")), 1e-3) * steps
+    return _RUN_COST + _STEP_COST.get(str(cell.get("tracker.name")), 1e-3) * steps
 
 
 def _chunks(tasks):
