@@ -83,20 +83,19 @@ def _executor(args):
                 cluster, client = None, Client(args.dask, timeout="5s")
         except (OSError, TimeoutError, ValueError) as err:
             raise CommandLineError(f"papf: cannot reach Dask scheduler {args.dask!r}: {err}") from None
-        # every worker imports the runner now, as part of setting the cluster up, not inside
-        # its first chunk (a pool's workers are forked from this process, imports included)
-        try:
-            client.run(_import_runner)
-        except Exception as err:  # noqa: BLE001 - whatever a worker raised, one line
-            client.close()
-            if cluster is not None:
-                cluster.close()
-            raise CommandLineError(f"papf: a Dask worker cannot import papf: {type(err).__name__}: {err}") from None
 
         def close():
             client.close()
             if cluster is not None:
                 cluster.close()
+
+        # every worker imports the runner now, as part of setting the cluster up, not inside
+        # its first chunk (a pool's workers are forked from this process, imports included)
+        try:
+            client.run(_import_runner)
+        except Exception as err:  # noqa: BLE001 - whatever a worker raised, one line
+            close()
+            raise CommandLineError(f"papf: a Dask worker cannot import papf: {type(err).__name__}: {err}") from None
 
         return client.get_executor(), close
     workers = os.cpu_count() or 1 if args.workers is None else args.workers

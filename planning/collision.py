@@ -19,9 +19,7 @@ from papf.planning.validation import _batch_defect, check_batch, check_covarianc
 
 def _prepare(mu_rel, cov, radius):
     """Validate, broadcast and flatten to (n, 2), (n, 2, 2), (n,) contiguous arrays."""
-    if (isinstance(mu_rel, np.ndarray) and isinstance(cov, np.ndarray) and mu_rel.ndim == 2
-            and mu_rel.shape[1] == 2 and cov.shape == (mu_rel.shape[0], 2, 2) and np.isscalar(radius)
-            and mu_rel.dtype == float and cov.dtype == float):
+    if _planner_batch(mu_rel, cov, radius):
         # the planner's call: (n, 2), (n, 2, 2), a scalar; checked in one compiled pass
         n = mu_rel.shape[0]
         mu, cov = np.ascontiguousarray(mu_rel), np.ascontiguousarray(cov)
@@ -84,6 +82,16 @@ def _gradient(mu, cov, radius):
         if status.any():
             _raise_outside(status, mu, cov, radius)
     return grad
+
+
+def direct_complement(mu_rel, cov, radius, p):
+    """q_i = 1 − p_i of (n, 2), (n, 2, 2) cases with probabilities ``p``, computed directly
+    where p > 1/2 (below that 1 − p loses no digits)."""
+    q = 1.0 - p
+    if p.max(initial=0.0) > 0.5:
+        high = p > 0.5
+        q[high] = collision_probability(np.asarray(mu_rel)[high], np.asarray(cov)[high], radius, complement=True)
+    return q
 
 
 @numba.njit(cache=True)
@@ -200,11 +208,7 @@ def risk_and_complement(mu_rel: np.ndarray, cov: np.ndarray, radius: float):
     complement=True)`` (q = 1 − p elsewhere), and the same ValueErrors."""
     if not _planner_batch(mu_rel, cov, radius):
         p = collision_probability(mu_rel, cov, radius)
-        q = 1.0 - p
-        high = p > 0.5
-        if high.any():
-            q[high] = collision_probability(np.asarray(mu_rel)[high], np.asarray(cov)[high], radius, complement=True)
-        return p, q
+        return p, direct_complement(mu_rel, cov, radius, p)
     n = mu_rel.shape[0]
     mu, cov = np.ascontiguousarray(mu_rel), np.ascontiguousarray(cov)
     p, q = np.empty(n), np.empty(n)

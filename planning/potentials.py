@@ -11,7 +11,7 @@ import math
 import numba
 import numpy as np
 
-from papf.planning.collision import collision_probability, risk_and_complement, risk_and_gradient
+from papf.planning.collision import risk_and_complement, risk_and_gradient
 
 # The repulsion of eq. (14)–(16) carries 1/(1 − p). Where the danger zone almost surely
 # holds the obstacle, q = 1 − p is floored here: the force then stops growing (it is
@@ -92,15 +92,6 @@ def heading_from_force(force, fallback):
     if fx == 0.0 and fy == 0.0 or not math.isfinite(fx + fy):
         return float(fallback)
     return math.atan2(fy, fx)
-
-
-def complement(rel, covs, radius, p):
-    """q_i = 1 − p_i, computed directly where p > 1/2 (below that 1 − p loses no digits)."""
-    q = 1.0 - p
-    if p.max(initial=0.0) > 0.5:
-        high = p > 0.5
-        q[high] = collision_probability(rel[high], covs[high], radius, complement=True)
-    return q
 
 
 def relative_risk(position, means, covs, radius):

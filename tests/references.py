@@ -298,12 +298,13 @@ def numpy_papf_command(planner, position, heading, goal, means, covs):
     benchmark): eq. (12) and its complement by two calls of ``collision_probability``, eq.
     (16) by the NumPy ``paper_repulsion``, eq. (17), and eq. (18) as a NumPy sum."""
     from papf.planning import potentials
+    from papf.planning.collision import collision_probability, direct_complement
     from papf.planning.planners import Command
 
     force = potentials.attraction_force(position, goal, planner.epsilon)
     rel = means - np.asarray(position, float)
-    p = potentials.collision_probability(rel, covs, planner.safety_radius)
-    q = potentials.complement(rel, covs, planner.safety_radius, p)
+    p = collision_probability(rel, covs, planner.safety_radius)
+    q = direct_complement(rel, covs, planner.safety_radius, p)
     force = force + potentials.paper_repulsion(position, means, covs, p, q, planner.eta_p).sum(axis=0)
     return Command(potentials.heading_from_force(force, heading), force, p)
 
