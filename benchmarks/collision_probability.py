@@ -20,7 +20,15 @@ from papf.planning import collision_probability  # noqa: E402
 from papf.planning.general import probability_of_all  # noqa: E402
 from papf.planning.planners import ProbabilisticAPF  # noqa: E402
 from papf.planning.registry import make_planner  # noqa: E402
-from references import numpy_papf, random_cases, rotated_covariances  # noqa: E402
+from previous_chords import previous_collision_probability  # noqa: E402
+from references import (  # noqa: E402
+    elongated_cases,
+    numpy_papf,
+    plain_chord_probability,
+    random_cases,
+    rotated_covariances,
+    tracked_cases,
+)
 
 N = 100_000
 
@@ -44,20 +52,6 @@ def planner_cases(rng, n):
     cov = rotated_covariances(sa, sb, rng.uniform(0, np.pi, n))
     radius = rng.uniform(2.0, 10.0, n)
     distance = 40.0 * np.sqrt(rng.random(n))
-    bearing = rng.uniform(0, 2 * np.pi, n)
-    mu = np.stack([distance * np.cos(bearing), distance * np.sin(bearing)], axis=-1)
-    return mu, cov, radius
-
-
-def tracked_cases(rng, n):
-    """Where a converged tracker puts the planner: R/σ_minor from 1e3 to 1e4, condition
-    numbers 1 to 1e6, the vehicle within 8 σ_major of the danger circle's edge (the
-    regime in which the earlier code returned wrong values)."""
-    radius = rng.uniform(2.0, 10.0, n)
-    sa = radius / 10 ** rng.uniform(3, 4, n)
-    sb = sa * np.sqrt(10 ** rng.uniform(0, 6, n))
-    cov = rotated_covariances(sa, sb, rng.uniform(0, np.pi, n))
-    distance = np.abs(radius + rng.uniform(-8, 8, n) * np.minimum(sb, 0.1 * radius))
     bearing = rng.uniform(0, 2 * np.pi, n)
     mu = np.stack([distance * np.cos(bearing), distance * np.sin(bearing)], axis=-1)
     return mu, cov, radius
@@ -105,15 +99,62 @@ def throughput(label, mu, cov, radius):
     return len(radius) / seconds
 
 
+def beside_peers(label, mu, cov, radius):
+    """papf's rate beside the plain 64-node chord quadrature's and the previous code path's
+    on the same batch, in turn; the plain rule's errors against papf's values."""
+    p = collision_probability(mu, cov, radius)
+    plain = plain_chord_probability(mu, cov, radius)
+    previous_collision_probability(mu[:10], cov[:10], radius[:10])
+    times = {"papf": [], "plain": [], "previous": []}
+    for _ in range(3):  # interleaved, so that a change in the machine's speed hits all three
+        times["papf"].append(best_of(lambda: collision_probability(mu, cov, radius), repeat=1))
+        times["plain"].append(best_of(lambda: plain_chord_probability(mu, cov, radius), repeat=1))
+        times["previous"].append(best_of(lambda: previous_collision_probability(mu, cov, radius), repeat=1))
+    rate = {k: len(radius) / min(v) for k, v in times.items()}
+    keep = p >= 1e-12
+    wrong = np.abs(plain[keep] / p[keep] - 1) > 1e-9
+    print(f"{label:<34s} {rate['papf']:12.3g} evaluations/s   plain 64-node chord rule {rate['plain']:.3g}/s "
+          f"(papf {rate['papf'] / rate['plain']:.2f}x; the plain rule off by more than 1e-9 on "
+          f"{wrong.mean():.0%} of the cases with p >= 1e-12); previous code path {rate['previous']:.3g}/s "
+          f"(papf {rate['papf'] / rate['previous']:.2f}x)")
+
+
+def three_obstacle_calls(label, mu, cov, radius, calls=2000):
+    """One call with three cases (consecutive triples of the batch, each radius its own),
+    papf beside the plain chord quadrature on the same triple [µs]."""
+    ours, plain = np.empty(calls), np.empty(calls)
+    collision_probability(mu[:3], cov[:3], radius[:3])
+    for k in range(calls):
+        m, c, r = mu[3 * k:3 * k + 3], cov[3 * k:3 * k + 3], radius[3 * k:3 * k + 3]
+        start = time.perf_counter()
+        collision_probability(m, c, r)
+        middle = time.perf_counter()
+        plain_chord_probability(m, c, r)
+        ours[k], plain[k] = middle - start, time.perf_counter() - middle
+    ours, plain = ours * 1e6, plain * 1e6
+    print(f"{'one call, 3 cases: ' + label:<34s} {np.median(ours):12.1f} us median, p99 {np.quantile(ours, 0.99):.1f}, "
+          f"slowest {ours.max():.1f} ({np.mean(ours <= 10):.0%} of {calls:,} triples <= 10 us); plain chord rule "
+          f"{np.median(plain):.1f} us median (ratio of means {ours.mean() / plain.mean():.2f}, of medians "
+          f"{np.median(ours) / np.median(plain):.2f}; of the slowest triple's {ours[np.argmax(ours)] / plain[np.argmax(ours)]:.2f})")
+
+
 def main():
     rng = np.random.default_rng(2026)
     planner = planner_cases(rng, N)
     domain = random_cases(rng, N)
+    elongated = elongated_cases(rng, N)
     mixed = tuple(np.concatenate([a[: int(0.9 * N)], b[: N - int(0.9 * N)]]) for a, b in zip(planner, domain))
     print(f"collision_probability on batches of {N:,} cases, one core")
     rate_planner = throughput("planner cases", *planner)
     throughput("mixed: 90 % planner, 10 % domain", *mixed)
     throughput("accuracy domain (hard cases)", *domain)
+    throughput("elongated (cond <= 1e3, R 0.3-100 s)", *elongated)
+    print("the same batches beside the peers (best of 3, interleaved)")
+    beside_peers("planner cases", *planner)
+    beside_peers("elongated (cond <= 1e3, R 0.3-100 s)", *elongated)
+    beside_peers("accuracy domain (hard cases)", *domain)
+    three_obstacle_calls("elongated", *(a[:6000] for a in elongated))
+    three_obstacle_calls("accuracy domain", *(a[:6000] for a in domain))
     tracked = tracked_cases(rng, 20_000)
     before = peak_memory_mib(lambda: None)
     rate = len(tracked[2]) / best_of(lambda: collision_probability(*tracked), repeat=3)

@@ -12,14 +12,14 @@ clip(d_a, −R, R) and 0 (both factors fall beyond that bracket), and outside th
 falls at least as fast as φ_a. The mode is found from the sign of the slope of ln f
 (which decreases), the window's ends by Newton steps on ln f from outside (each an outer
 bound, by concavity) for where ln f has dropped by ``DROP`` (mass outside it: below
-e^{−DROP}/(1 − e^{−DROP}) of the total, by concavity). The integral of f/f(mode) over the
-window is taken in t = R sin s (which removes the square-root end points) by, in turn:
-two Gauss–Hermite rules centred on the mode, when the window is inside the chord (a
-Gaussian bump, as a converged track's usually is); Gauss–Legendre rules of growing order
-on each side of the mode (where f is monotone and smooth); adaptive Gauss–Kronrod. The
-first whose own check passes is the integral. Everything is in logarithms, so p keeps its
-relative accuracy down to the smallest normal double, and a needle-thin belief
-(σ_a ≪ R) is a narrow window rather than a spike that fixed nodes step over.
+e^{−DROP}/(1 − e^{−DROP}) of the total, by concavity). The window is integrated in
+t = R sin s, where the integrand is an entire function of s that is even about the chord's
+ends s = ±π/2: by the trapezoid rule, halved until three nested rules certify it (it
+converges faster than geometrically, as for a Gaussian), and by adaptive Gauss–Kronrod
+where they do not. The integrand is formed from error functions where that cannot
+underflow, and in logarithms elsewhere, so p keeps its relative accuracy down to the
+smallest normal double; a needle-thin belief (σ_a ≪ R) is a narrow window rather than a
+spike that fixed nodes step over.
 """
 
 from __future__ import annotations
@@ -31,25 +31,20 @@ import numpy as np
 
 from papf.planning.integrands import CHORD, chord_offsets, log_chord_integrand
 from papf.planning.normal import LOG_SQRT_2PI, log_chord
-from papf.planning.quadrature import HERMITE_W as _GH_W
-from papf.planning.quadrature import HERMITE_X as _GH_X
-from papf.planning.quadrature import LEGENDRE_START as _GL_START
-from papf.planning.quadrature import LEGENDRE_W as _GL_W
-from papf.planning.quadrature import LEGENDRE_X as _GL_X
 from papf.planning.quadrature import adaptive
 
 DROP = 32.0
-# Two Gauss–Hermite rules (20 and 32 nodes) for a window that is a Gaussian bump: when
-# they agree to ``HERMITE_RTOL`` the integral is taken from them (most tracked cases).
-HERMITE_RTOL = 1e-13
-# Otherwise Gauss–Legendre rules of 20, 24 and 32 nodes on each side of the mode (in t,
-# or in s near a chord's end), in turn: when two in a row agree to ``LEGENDRE_RTOL`` (or to the rounding noise of the
-# integrand, about R/σ_a ulps at each node) the finer one is the integral; when none do,
-# the adaptive rule decides. The tolerance is far below the 1e-9 promised, because
-# q = 1 − p is taken from p up to p = ``general.COMPLEMENT_FROM`` (0.99), which multiplies
-# p's error by up to 100.
-LEGENDRE_RTOL = 1e-13
-LEGENDRE_NOISE = 1e-16
+# The window is integrated by the trapezoid rule in s, from ``START_INTERVALS`` intervals,
+# halved up to ``MAX_INTERVALS``: accepted when the extrapolated error is below
+# ``TRAPEZOID_RTOL`` (or the integrand's rounding noise, about R/σ_a ulps at each node)
+# and the last difference below ``SANITY``; otherwise the adaptive rule decides. The
+# tolerance is far below the 1e-9 promised, because q = 1 − p is taken from p up to
+# p = ``general.COMPLEMENT_FROM`` (0.99), which multiplies p's error by up to 100.
+START_INTERVALS = 8
+MAX_INTERVALS = 512
+TRAPEZOID_RTOL = 1e-13
+SANITY = 1e-9
+NOISE = 1e-16
 # f/f(mode) is computed from error functions where ln f(mode) is at least this (no D in
 # the window then underflows), in logarithms below it; a difference of two erfc is
 # replaced by ``log_chord`` where it would keep fewer than about 12 digits.
@@ -62,6 +57,8 @@ RTOL = 1e-11
 ACCEPT = 1e-10
 # The mode is located to within this much of the maximum of ln f.
 MODE_LOSS = 0.05
+# The window's ends are outer bounds within this fraction of their distance from the mode.
+CROSSING_RTOL = 0.02
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -101,55 +98,56 @@ def _ratio(t_minus_da, h, h_minus_db, sa, sb, db, offset):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _ratio_at(t, R, sa, sb, da, db, offset, direct):
-    """f(t)/f(mode) at a point of (−R, R), directly (:func:`_ratio`) or in logarithms."""
-    h = math.sqrt((R - t) * (R + t))
-    adb = abs(db)
-    h_minus_db = ((R - adb) * (R + adb) - t * t) / (h + adb) if h > 0.0 else -adb
-    if direct:
-        return _ratio(t - da, h, h_minus_db, sa, sb, db, offset)
+def _integrand(s, R, sa, sb, da, db, offset, direct):
+    """f(t)/f(mode) dt/ds at t = R sin s (dt/ds = h = R cos s)."""
+    t_minus_da, h, h_minus_db = chord_offsets(s, R, da, db)
     if h <= 0.0:
         return 0.0
-    return math.exp(log_chord_integrand(t - da, h, h_minus_db, sa, sb, db) - (offset - math.log(sa) - LOG_SQRT_2PI))
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _hermite(t_mode, sigma, offset, direct, n0, n1, R, sa, sb, da, db):
-    """∫ f/f(mode) by the probabilists' Gauss–Hermite rule on nodes n0:n1 of the table,
-    centred on the mode with scale sigma; NaN if a node leaves (−R, R)."""
-    total = 0.0
-    for i in range(n0, n1):
-        t = t_mode + sigma * _GH_X[i]
-        if not -R < t < R:
-            return math.nan
-        total += _GH_W[i] * _ratio_at(t, R, sa, sb, da, db, offset, direct) * math.exp(0.5 * _GH_X[i] * _GH_X[i])
-    return sigma * total
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _panel(a, b, in_s, n0, n1, R, sa, sb, da, db, offset, direct):
-    """∫_a^b f/f(mode) dt by nodes n0:n1 of the Legendre table: in t, or, for a panel
-    near a chord's end (``in_s``), in s, t = R sin s (dt = h ds), which removes the
-    square root there."""
-    total = 0.0
-    if not in_s:
-        half, mid = 0.5 * (b - a), 0.5 * (a + b)
-        for i in range(n0, n1):
-            total += _GL_W[i] * _ratio_at(mid + half * _GL_X[i], R, sa, sb, da, db, offset, direct)
-        return half * total
-    lo, hi = math.asin(a / R), math.asin(b / R)
-    half, mid = 0.5 * (hi - lo), 0.5 * (lo + hi)
+    if direct:
+        return _ratio(t_minus_da, h, h_minus_db, sa, sb, db, offset) * h
     peak = offset - math.log(sa) - LOG_SQRT_2PI
-    for i in range(n0, n1):
-        t_minus_da, h, h_minus_db = chord_offsets(mid + half * _GL_X[i], R, da, db)
-        if h <= 0.0:
-            continue
-        if direct:
-            value = _ratio(t_minus_da, h, h_minus_db, sa, sb, db, offset)
-        else:
-            value = math.exp(log_chord_integrand(t_minus_da, h, h_minus_db, sa, sb, db) - peak)
-        total += _GL_W[i] * value * h
-    return half * total
+    return math.exp(log_chord_integrand(t_minus_da, h, h_minus_db, sa, sb, db) - peak) * h
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _trapezoid(a, b, tolerance, R, sa, sb, da, db, offset, direct):
+    """(∫_a^b f/f(mode) dt/ds ds, certified) by the trapezoid rule in s, halving the step
+    until the error extrapolated from three nested rules is below ``tolerance`` (relative)
+    or ``MAX_INTERVALS`` is reached.
+
+    The integrand is an entire function of s; at a window's end it has either fallen by
+    e^{−DROP} or the end is a chord's end s = ±π/2, about which it is even
+    (g(π − s) = g(s)), so that the rule's end corrections vanish there; so the rule
+    converges faster than geometrically, as for a Gaussian, and the differences of the
+    nested rules measure it (as in :func:`papf.planning.rays._converged`)."""
+    n = START_INTERVALS
+    step = (b - a) / n
+    ends = 0.5 * (_integrand(a, R, sa, sb, da, db, offset, direct) + _integrand(b, R, sa, sb, da, db, offset, direct))
+    total = coarse = coarser = ends
+    for k in range(1, n):
+        value = _integrand(a + k * step, R, sa, sb, da, db, offset, direct)
+        total += value
+        if k % 2 == 0:
+            coarse += value
+            if k % 4 == 0:
+                coarser += value
+    t0, t1, t2 = coarser * 4.0 * step, coarse * 2.0 * step, total * step
+    while True:
+        d1, d2 = abs(t1 - t0), abs(t2 - t1)
+        if d2 <= SANITY * t2:
+            if d2 >= d1:
+                if d2 <= tolerance * t2:
+                    return t2, True
+            elif d2 * (d2 / d1) ** 2 <= tolerance * t2:
+                return t2, True
+        if 2 * n > MAX_INTERVALS:
+            return t2, False
+        extra = 0.0
+        for k in range(n):
+            extra += _integrand(a + (k + 0.5) * step, R, sa, sb, da, db, offset, direct)
+        n *= 2
+        step *= 0.5
+        t0, t1, t2 = t1, t2, 0.5 * t2 + extra * step
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -204,32 +202,39 @@ def _mode(lo, hi, R, sa, sb, da, db):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _crossing(mode, outside, level, R, sa, sb, da, db):
-    """A point beyond which ln f < level, between the mode (ln f ≥ level) and ``outside``
-    (ln f < level), to 1e-3 of its distance from the mode (an outer bound is enough).
+def _window_end(mode, start, level, R, sa, sb, da, db):
+    """The window's end on the side of ``start``: ``start`` itself if ln f(start) ≥ level
+    (the bound of the reach beyond the bracket holds there), else a point between the mode
+    (ln f ≥ level) and ``start`` beyond which ln f < level, within ``CROSSING_RTOL`` of
+    its distance from the mode (an outer bound is enough).
 
     Newton steps on ln f − level from the outside stay outside (the tangent of a concave
     function lies above it), so each is an outer bound; a bisection step where a Newton
-    step cannot be taken (an infinite slope at a chord's end) or would not move far."""
-    inside = mode
+    step cannot be taken (an infinite slope at a chord's end)."""
+    value, slope = _log_f_slope(start, R, sa, sb, da, db)
+    if value >= level:
+        return start
+    inside, outside = mode, start
     for _ in range(400):
-        if abs(outside - inside) <= 1e-3 * abs(outside - mode):
+        if abs(outside - inside) <= CROSSING_RTOL * abs(outside - mode):
             break
-        value, slope = _log_f_slope(outside, R, sa, sb, da, db)
-        step = (value - level) / slope if (math.isfinite(value) and math.isfinite(slope) and slope != 0.0) else 0.0
-        target = outside - step
-        if (inside < target < outside or outside < target < inside) and abs(step) >= 1e-3 * abs(outside - mode):
-            outside = target
-            continue
-        if abs(step) < 1e-3 * abs(outside - mode) and step != 0.0:
-            break
+        if math.isfinite(value) and math.isfinite(slope) and slope != 0.0:
+            step = (value - level) / slope
+            if abs(step) < CROSSING_RTOL * abs(outside - mode):
+                break
+            target = outside - step
+            if inside < target < outside or outside < target < inside:
+                outside = target
+                value, slope = _log_f_slope(outside, R, sa, sb, da, db)
+                continue
         mid = 0.5 * (inside + outside)
         if mid == inside or mid == outside:
             break
-        if _log_f(mid, R, sa, sb, da, db) >= level:
+        mid_value, mid_slope = _log_f_slope(mid, R, sa, sb, da, db)
+        if mid_value >= level:
             inside = mid
         else:
-            outside = mid
+            outside, value, slope = mid, mid_value, mid_slope
     return outside
 
 
@@ -244,36 +249,15 @@ def probability(R, sa, sb, da, db):
         return 0.0, True
     level = peak - DROP
     reach = (math.sqrt(2.0 * DROP) + 1.0) * sa  # f falls at least as fast as φ_a beyond the bracket
-    t_hi = min(R, hi + reach)
-    if _log_f(t_hi, R, sa, sb, da, db) < level:
-        t_hi = _crossing(t_mode, t_hi, level, R, sa, sb, da, db)
-    t_lo = max(-R, lo - reach)
-    if _log_f(t_lo, R, sa, sb, da, db) < level:
-        t_lo = _crossing(t_mode, t_lo, level, R, sa, sb, da, db)
+    t_hi = _window_end(t_mode, min(R, hi + reach), level, R, sa, sb, da, db)
+    t_lo = _window_end(t_mode, max(-R, lo - reach), level, R, sa, sb, da, db)
     offset = peak + math.log(sa) + LOG_SQRT_2PI
     direct = peak >= DIRECT_FROM
-    if -R < t_lo and t_hi < R:
-        # a Gaussian of scale σ drops by DROP within √(2 DROP) σ of its mode
-        sigma = (t_hi - t_lo) / (2.0 * math.sqrt(2.0 * DROP))
-        coarse = _hermite(t_mode, sigma, offset, direct, 0, 20, R, sa, sb, da, db)
-        fine = _hermite(t_mode, sigma, offset, direct, 20, 52, R, sa, sb, da, db)
-        if abs(fine - coarse) <= HERMITE_RTOL * fine:
-            return math.exp(peak) * fine, True
-    # f is monotone in t on each side of the mode, so each side is one smooth panel
-    # a panel within its own length of a chord's end is taken in s
-    low_end = R - max(abs(t_lo), abs(t_mode)) < t_mode - t_lo
-    high_end = R - max(abs(t_mode), abs(t_hi)) < t_hi - t_mode
-    tolerance = max(LEGENDRE_RTOL, LEGENDRE_NOISE * R / sa)
-    lower = _panel(t_lo, t_mode, low_end, _GL_START[0], _GL_START[1], R, sa, sb, da, db, offset, direct)
-    upper = _panel(t_mode, t_hi, high_end, _GL_START[0], _GL_START[1], R, sa, sb, da, db, offset, direct)
-    for k in range(1, _GL_START.shape[0] - 1):
-        finer_lower = _panel(t_lo, t_mode, low_end, _GL_START[k], _GL_START[k + 1], R, sa, sb, da, db, offset, direct)
-        finer_upper = _panel(t_mode, t_hi, high_end, _GL_START[k], _GL_START[k + 1], R, sa, sb, da, db, offset, direct)
-        fine = finer_lower + finer_upper
-        if abs(finer_lower - lower) + abs(finer_upper - upper) <= tolerance * fine:
-            return math.exp(peak) * fine, True
-        lower, upper = finer_lower, finer_upper
     breaks = np.array([math.asin(t_lo / R), math.asin(t_mode / R), math.asin(t_hi / R)])
+    tolerance = max(TRAPEZOID_RTOL, NOISE * R / sa)
+    value, ok = _trapezoid(breaks[0], breaks[2], tolerance, R, sa, sb, da, db, offset, direct)
+    if ok:
+        return math.exp(peak) * value, True
     params = np.array([R, sa, sb, da, db, peak])
     value, _, _, error = adaptive(CHORD, params, breaks, 3, RTOL, 0.0)
     return math.exp(peak) * value, error <= ACCEPT

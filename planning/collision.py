@@ -19,11 +19,12 @@ from papf.planning.validation import _batch_defect, check_batch, check_covarianc
 
 def _prepare(mu_rel, cov, radius):
     """Validate, broadcast and flatten to (n, 2), (n, 2, 2), (n,) contiguous arrays."""
-    if _planner_batch(mu_rel, cov, radius):
-        # the planner's call: (n, 2), (n, 2, 2), a scalar; checked in one compiled pass
+    if _flat_batch(mu_rel, cov, radius):
+        # a flat batch, (n, 2), (n, 2, 2) and a scalar (the planner's call) or (n,);
+        # checked in one compiled pass
         n = mu_rel.shape[0]
         mu, cov = np.ascontiguousarray(mu_rel), np.ascontiguousarray(cov)
-        radii = np.full(n, float(radius))
+        radii = np.full(n, float(radius)) if np.isscalar(radius) else np.ascontiguousarray(radius)
         check_batch(mu, cov, radii)
         return (n,), mu, cov, radii
     mu = check_vectors(mu_rel, "mu_rel")
@@ -57,30 +58,61 @@ def _raise_outside(status, mu, cov, radius):
                      f"cov = {cov[i].tolist()}, radius = {radius[i]!r})")
 
 
+@numba.njit(cache=True)
+def _probability_kernel(mu, cov, radius, complement, out):
+    """p (or q) of a flat validated batch into ``out`` in one compiled pass: the ray rule,
+    and the general method for the cases it does not certify. Returns (status, index) of
+    the first case the general method could not certify, or (0, −1)."""
+    n = radius.shape[0]
+    certified = np.empty(n, dtype=np.bool_)
+    rays.probability(mu, cov, radius, complement, out, certified)
+    for i in range(n):
+        if not certified[i]:
+            p, q, status = general.probability_case(mu[i, 0], mu[i, 1], cov[i, 0, 0], cov[i, 0, 1], cov[i, 1, 1],
+                                                    radius[i])
+            if status != general.OK:
+                return status, i
+            out[i] = q if complement else p
+    return 0, -1
+
+
+@numba.njit(cache=True)
+def _gradient_kernel(mu, cov, radius, out):
+    """∇_p p of a flat validated batch into ``out`` (n, 2) in one compiled pass, as
+    :func:`_probability_kernel`."""
+    n = radius.shape[0]
+    certified = np.empty(n, dtype=np.bool_)
+    rays.gradient(mu, cov, radius, out, certified)
+    for i in range(n):
+        if not certified[i]:
+            gx, gy, status = general.gradient_case(mu[i, 0], mu[i, 1], cov[i, 0, 0], cov[i, 0, 1], cov[i, 1, 1],
+                                                   radius[i])
+            if status != general.OK:
+                return status, i
+            out[i, 0], out[i, 1] = gx, gy
+    return 0, -1
+
+
+def _raise_status(code, index, mu, cov, radius):
+    status = np.zeros(radius.shape[0], dtype=np.int8)
+    status[index] = code
+    _raise_outside(status, mu, cov, radius)
+
+
 def _probability(mu, cov, radius, complement):
     """p (or q) for flat validated inputs (n, 2), (n, 2, 2), (n,)."""
     value = np.empty(radius.shape[0])
-    certified = np.empty(radius.shape[0], dtype=np.bool_)
-    rays.probability(mu, cov, radius, complement, value, certified)
-    if not certified.all():
-        rows = np.flatnonzero(~certified)
-        status = np.zeros(radius.shape[0], dtype=np.int8)
-        general.probability(mu, cov, radius, complement, rows, value, status)
-        if status.any():
-            _raise_outside(status, mu, cov, radius)
+    code, index = _probability_kernel(mu, cov, radius, complement, value)
+    if code:
+        _raise_status(code, index, mu, cov, radius)
     return value
 
 
 def _gradient(mu, cov, radius):
     grad = np.empty((radius.shape[0], 2))
-    certified = np.empty(radius.shape[0], dtype=np.bool_)
-    rays.gradient(mu, cov, radius, grad, certified)
-    if not certified.all():
-        rows = np.flatnonzero(~certified)
-        status = np.zeros(radius.shape[0], dtype=np.int8)
-        general.gradient(mu, cov, radius, rows, grad, status)
-        if status.any():
-            _raise_outside(status, mu, cov, radius)
+    code, index = _gradient_kernel(mu, cov, radius, grad)
+    if code:
+        _raise_status(code, index, mu, cov, radius)
     return grad
 
 
@@ -173,6 +205,17 @@ def _planner_batch(mu_rel, cov, radius) -> bool:
     return (isinstance(mu_rel, np.ndarray) and isinstance(cov, np.ndarray) and mu_rel.ndim == 2
             and mu_rel.shape[1] == 2 and cov.shape == (mu_rel.shape[0], 2, 2) and np.isscalar(radius)
             and mu_rel.dtype == float and cov.dtype == float)
+
+
+def _flat_batch(mu_rel, cov, radius) -> bool:
+    """Whether the arguments are a flat batch: the planner's call, or one with an (n,) float
+    array of radii."""
+    if _planner_batch(mu_rel, cov, radius):
+        return True
+    return (isinstance(mu_rel, np.ndarray) and isinstance(cov, np.ndarray) and isinstance(radius, np.ndarray)
+            and mu_rel.ndim == 2 and mu_rel.shape[1] == 2 and cov.shape == (mu_rel.shape[0], 2, 2)
+            and radius.shape == (mu_rel.shape[0],) and mu_rel.dtype == float and cov.dtype == float
+            and radius.dtype == float)
 
 
 def _raise_defect(argument, code, index, mu, cov, radius):

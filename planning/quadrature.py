@@ -62,13 +62,6 @@ _X20, _W20 = np.polynomial.hermite_e.hermegauss(20)
 _X32, _W32 = np.polynomial.hermite_e.hermegauss(32)
 HERMITE_X = np.concatenate([_X20, _X32])
 HERMITE_W = np.concatenate([_W20, _W32])
-# Gauss–Legendre rules of 20, 24 and 32 nodes on [-1, 1], one table (rule k holds
-# nodes LEGENDRE_START[k]:LEGENDRE_START[k + 1]): a cascade for a window of a smooth
-# integrand, each rule checked against the one before it.
-LEGENDRE_SIZES = (20, 24, 32)
-LEGENDRE_START = np.concatenate([[0], np.cumsum(LEGENDRE_SIZES)]).astype(np.int64)
-LEGENDRE_X = np.concatenate([np.polynomial.legendre.leggauss(n)[0] for n in LEGENDRE_SIZES])
-LEGENDRE_W = np.concatenate([np.polynomial.legendre.leggauss(n)[1] for n in LEGENDRE_SIZES])
 MAX_INTERVALS = 200
 
 

@@ -55,6 +55,62 @@ def monte_carlo_probability(mu, cov, radius, rng: np.random.Generator, n: int) -
     return float(p), float(np.sqrt(p * (1 - p) / n))
 
 
+_CHORD_S, _CHORD_W = np.polynomial.legendre.leggauss(64)
+_CHORD_S, _CHORD_W = 0.5 * np.pi * _CHORD_S, 0.5 * np.pi * _CHORD_W  # on [−π/2, π/2]
+
+
+def plain_chord_probability(mu, cov, radius):
+    """p of eq. (12) by a plain 64-node Gauss–Legendre rule along the minor-axis chords,
+    vectorised NumPy: the peer the speed benchmark measures the project beside.
+
+    The formulation of CARA's ``PcCircle``: in the eigenframe of Σ (np.linalg.eigh), t = R
+    sin s along the minor axis, p = ∫ φ_a(R sin s − d_a) D(R cos s) R cos s ds over the
+    whole chord, D from ``scipy.special.ndtr``. No window, no error estimate: accurate
+    where the integrand is wide against the chord (R within a few σ_minor), wrong by up
+    to about 1e-4 where it is a spike (R ≫ σ_minor). ``mu`` (n, 2), ``cov`` (n, 2, 2),
+    ``radius`` scalar or (n,).
+    """
+    mu, cov = np.asarray(mu, float), np.asarray(cov, float)
+    radius = np.broadcast_to(np.asarray(radius, float), mu.shape[:1])
+    evals, evecs = np.linalg.eigh(cov)
+    sa, sb = np.sqrt(evals[:, 0]), np.sqrt(evals[:, 1])
+    da = np.einsum("ni,ni->n", mu, evecs[:, :, 0])
+    db = np.abs(np.einsum("ni,ni->n", mu, evecs[:, :, 1]))
+    t = radius[:, None] * np.sin(_CHORD_S)
+    h = radius[:, None] * np.cos(_CHORD_S)
+    across = ndtr((h - db[:, None]) / sb[:, None]) - ndtr((-h - db[:, None]) / sb[:, None])
+    density = np.exp(-0.5 * ((t - da[:, None]) / sa[:, None]) ** 2) / (sa[:, None] * np.sqrt(2 * np.pi))
+    return (density * across * h) @ _CHORD_W
+
+
+def elongated_cases(rng: np.random.Generator, n: int, *, max_condition=1e3, radius_range=(0.3, 100.0)):
+    """Cases of the speed issue's elongated domain: condition numbers log-uniform up to
+    ``max_condition``, R log-uniform in ``radius_range`` times σ_minor, offsets as in
+    :func:`random_cases` (zero to several radii)."""
+    cond = 10 ** rng.uniform(0, np.log10(max_condition), n)
+    sa = 10 ** rng.uniform(-0.5, 0.5, n)
+    sb = sa * np.sqrt(cond)
+    cov = rotated_covariances(sa, sb, rng.uniform(0, np.pi, n))
+    radius = sa * 10 ** rng.uniform(np.log10(radius_range[0]), np.log10(radius_range[1]), n)
+    spread = rng.choice([0.0, 0.3, 1.0, 3.0], size=(n, 1))
+    mu = rng.normal(size=(n, 2)) * spread * np.maximum(radius, sb)[:, None]
+    return mu, cov, radius
+
+
+def tracked_cases(rng: np.random.Generator, n: int):
+    """Where a converged tracker puts the planner: R/σ_minor from 1e3 to 1e4, condition
+    numbers 1 to 1e6, the vehicle within 8 σ_major of the danger circle's edge (the
+    regime in which the earlier code returned wrong values)."""
+    radius = rng.uniform(2.0, 10.0, n)
+    sa = radius / 10 ** rng.uniform(3, 4, n)
+    sb = sa * np.sqrt(10 ** rng.uniform(0, 6, n))
+    cov = rotated_covariances(sa, sb, rng.uniform(0, np.pi, n))
+    distance = np.abs(radius + rng.uniform(-8, 8, n) * np.minimum(sb, 0.1 * radius))
+    bearing = rng.uniform(0, 2 * np.pi, n)
+    mu = np.stack([distance * np.cos(bearing), distance * np.sin(bearing)], axis=-1)
+    return mu, cov, radius
+
+
 def rotated_covariances(sa, sb, angle):
     """(n, 2, 2) covariances with standard deviations sb along ``angle`` and sa across it."""
     c, s = np.cos(angle), np.sin(angle)

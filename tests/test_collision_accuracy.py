@@ -153,3 +153,26 @@ def test_fast_path_and_chord_method_agree_on_a_large_sample():
         keep = in_domain(p)
         rel = np.abs(fast[keep] / chord[keep] - 1)
         assert rel.max() <= RTOL, np.sort(rel)[-5:]
+
+
+@pytest.mark.statistical
+def test_chord_rule_agrees_with_the_rule_it_replaced():
+    # issue 15 replaced the chord rule's golden-section search, bisections and adaptive
+    # Gauss-Kronrod by a slope search, Newton steps and the trapezoid rule in s; on the
+    # accuracy domain, the elongated domain and the tracked regime, p and q must agree
+    # with the previous rule (tests/previous_chords.py, ~1e-15 from mpmath where checked)
+    # far inside the 1e-9 promised: q is taken as 1 - p up to p = 0.99
+    from previous_chords import previous_collision_probability
+    from references import elongated_cases, tracked_cases
+
+    rng = np.random.default_rng(23)
+    batches = (random_cases(rng, 40_000), elongated_cases(rng, 40_000), tracked_cases(rng, 10_000))
+    for mu, cov, radius in batches:
+        p = collision_probability(mu, cov, radius)
+        for complement in (False, True):
+            now = collision_probability(mu, cov, radius, complement=complement)
+            before = previous_collision_probability(mu, cov, radius, complement=complement)
+            keep = in_domain(p)
+            assert np.isfinite(before[keep]).all()
+            rel = np.abs(now[keep] / before[keep] - 1)
+            assert rel.max() <= 1e-10, np.sort(rel)[-5:]
