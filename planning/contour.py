@@ -38,6 +38,12 @@ from papf.planning.quadrature import adaptive
 DROP = 70.0
 RTOL = 1e-11
 ACCEPT = 1e-10  # see papf.planning.chords.ACCEPT
+# A run the Gauss–Hermite rules do not certify is tried by the trapezoid rule (from
+# TRAPEZOID_START intervals, halved to TRAPEZOID_MAX) before the adaptive rule.
+TRAPEZOID_START = 16
+TRAPEZOID_MAX = 1024
+TRAPEZOID_RTOL = 1e-12
+SANITY = 1e-9
 _TWO_PI = 2.0 * math.pi
 
 
@@ -263,10 +269,73 @@ def _bump(which, params, breaks, count):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _trapezoid(which, params, a, b):
+    """(I0, I1, certified): the run [a, b] by the trapezoid rule in θ, halved until the
+    error extrapolated from three nested rules is below ``TRAPEZOID_RTOL`` (as in
+    :func:`papf.planning.rays._converged`) or ``TRAPEZOID_MAX`` intervals are reached.
+
+    The integrand is an entire periodic function of θ that has fallen by e^{−DROP} at the
+    run's ends (or the run is the whole circle; the caller checks), so the rule converges faster than
+    geometrically there; the gradient's components are judged against
+    |I0| + |I1| + 10⁻³ ∮ e^{−F/2} (a component that is 0 by symmetry), as by the
+    adaptive rule."""
+    kind = COMPLEMENT if which == 0 else GRADIENT
+    n = TRAPEZOID_START
+    step = (b - a) / n
+    sums = np.zeros((3, 3))  # rows: the rules of n, n/2 and n/4 intervals; columns: components
+    for k in range(n + 1):
+        v0, v1, v2 = integrand(kind, a + k * step, params)
+        w = 0.5 if k == 0 or k == n else 1.0
+        for level, stride in ((0, 1), (1, 2), (2, 4)):
+            if k % stride == 0:
+                sums[level, 0] += w * v0
+                sums[level, 1] += w * v1
+                sums[level, 2] += w * v2
+    t = np.empty((3, 3))  # t[0]: n/4 intervals, t[1]: n/2, t[2]: n
+    for c in range(3):
+        t[0, c], t[1, c], t[2, c] = sums[2, c] * 4.0 * step, sums[1, c] * 2.0 * step, sums[0, c] * step
+    while True:
+        scale = abs(t[2, 0]) + abs(t[2, 1]) + (1e-3 * abs(t[2, 2]) if which == 1 else 0.0)
+        ok = scale > 0.0
+        for c in range(2 if which == 1 else 1):
+            d1, d2 = abs(t[1, c] - t[0, c]), abs(t[2, c] - t[1, c])
+            if d2 > SANITY * scale:
+                ok = False
+            elif d2 >= d1:
+                ok = ok and d2 <= TRAPEZOID_RTOL * scale
+            else:
+                ok = ok and d2 * (d2 / d1) ** 2 <= TRAPEZOID_RTOL * scale
+        if ok:
+            return t[2, 0], t[2, 1], True
+        if 2 * n > TRAPEZOID_MAX:
+            return t[2, 0], t[2, 1], False
+        e0 = e1 = e2 = 0.0
+        for k in range(n):
+            v0, v1, v2 = integrand(kind, a + (k + 0.5) * step, params)
+            e0 += v0
+            e1 += v1
+            e2 += v2
+        n *= 2
+        step *= 0.5
+        for c, extra in ((0, e0), (1, e1), (2, e2)):
+            t[0, c], t[1, c], t[2, c] = t[1, c], t[2, c], 0.5 * t[2, c] + extra * step
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _run(which, params, breaks, count):
     bump = _bump(which, params, breaks, count)
     if bump[2]:
         return bump[0], bump[1], 0.0, True
+    a, b = breaks[0], breaks[count - 1]
+    R, sa, sb, da, db, fmin = params[0], params[1], params[2], params[3], params[4], params[5]
+    level = fmin + 1.9 * DROP
+    whole = b - a >= _TWO_PI * (1.0 - 1e-12)
+    if whole or (mahalanobis(a, R, sa, sb, da, db) >= level and mahalanobis(b, R, sa, sb, da, db) >= level):
+        # the ends are where the density has fallen by about e^{−DROP}, or the run is the
+        # whole circle: the trapezoid rule's premise (a run cut at θ = 0 is not)
+        t0, t1, ok = _trapezoid(which, params, a, b)
+        if ok:
+            return t0, t1, 0.0, True
     if which == 0:
         value, _, _, error = adaptive(COMPLEMENT, params, breaks, count, RTOL, 0.0)
         return value, 0.0, 0.0, error <= ACCEPT
