@@ -7,21 +7,29 @@ constant-velocity tracker gives them. papf-guided's step is amortised over its r
 Then papf-guided's route (planning/route.py) alone, on a 60 m × 60 m area: 3 and 30
 static obstacles with the paper's priors and a route within δ; the same with the broad
 priors of the step benchmark (σ_major 2 m), where the vehicle starts among them and no route
-meets δ (the least-risk route: the whole lattice's risk and a bisection, the slow case);
-and case 2's priors.
+meets δ (the least-risk route: the whole lattice's risk and the bottleneck search, the slow
+case), beside the same route with the bisection over the nodes' risks that the bottleneck
+search replaced (``bisection_level``, timed in turn in the same process); and case 2's
+priors.
 
 Run: ``make bench`` (or ``.venv/bin/python benchmarks/planner_steps.py``).
 """
 
 from __future__ import annotations
 
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
 from papf.pipeline import get_scenario
+from papf.planning import route as route_module
 from papf.planning.registry import PLANNERS, make_planner
 from papf.planning.route import plan_route
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from references import bisection_level  # noqa: E402
 
 
 def step_time(name, n, calls=400):
@@ -68,8 +76,18 @@ def main():
             means = rng.uniform(2, 58, (n, 2)) if start == (0.0, 0.0) else rng.uniform(0, 30, (n, 2))
             goal = (60.0, 60.0) if start == (0.0, 0.0) else (30.0, 30.0)
             seconds, route = route_time(start, goal, means, np.tile(cov, (n, 1, 1)))
+            beside = ""
+            if not route.feasible:  # the least-risk route: its bound by the bisection, in turn
+                searched = route_module.bottleneck_level
+                route_module.bottleneck_level = bisection_level
+                try:
+                    before, previous = route_time(start, goal, means, np.tile(cov, (n, 1, 1)))
+                finally:
+                    route_module.bottleneck_level = searched
+                assert previous.bound == route.bound and np.array_equal(previous.points, route.points)
+                beside = f"; with the bisection it replaced {before * 1e3:.1f} ms ({before / seconds:.1f}x), the same route"
             print(f"  {label:<34s} {n:>3d} obstacles {seconds * 1e3:8.1f} ms  (within δ: {route.feasible}, "
-                  f"lattice {route.resolution:.2f} m, length {route.length:.1f} m)")
+                  f"lattice {route.resolution:.2f} m, length {route.length:.1f} m){beside}")
     case2 = get_scenario("paper-case2")
     seconds, route = route_time(case2.start, case2.goal, np.array([o.mean for o in case2.obstacles]),
                                 np.array([o.cov for o in case2.obstacles]))

@@ -139,16 +139,10 @@ def _risk_kernel(mu, cov, r, p, q):
     argument, code, index = _batch_defect(mu, cov, radius)
     if argument >= 0:
         return argument, code, index
+    code, index = _probability_kernel(mu, cov, radius, False, p)
+    if code:
+        return 3, code, index
     n = radius.shape[0]
-    certified = np.empty(n, dtype=np.bool_)
-    rays.probability(mu, cov, radius, False, p, certified)
-    for i in range(n):
-        if not certified[i]:
-            value, _, status = general.probability_case(mu[i, 0], mu[i, 1], cov[i, 0, 0], cov[i, 0, 1], cov[i, 1, 1],
-                                                        radius[i])
-            if status != general.OK:
-                return 3, status, i
-            p[i] = value
     for i in range(n):
         q[i] = 1.0 - p[i]
     high = 0
@@ -162,20 +156,12 @@ def _risk_kernel(mu, cov, r, p, q):
             if p[i] > 0.5:
                 rows[j] = i
                 j += 1
-        sub_mu, sub_cov, sub_r = mu[rows], cov[rows], radius[rows]
         sub_q = np.empty(high)
-        sub_ok = np.empty(high, dtype=np.bool_)
-        rays.probability(sub_mu, sub_cov, sub_r, True, sub_q, sub_ok)
+        code, index = _probability_kernel(mu[rows], cov[rows], radius[rows], True, sub_q)
+        if code:
+            return 3, code, rows[index]
         for j in range(high):
-            i = rows[j]
-            if sub_ok[j]:
-                q[i] = sub_q[j]
-            else:
-                value, other, status = general.probability_case(mu[i, 0], mu[i, 1], cov[i, 0, 0], cov[i, 0, 1],
-                                                                cov[i, 1, 1], radius[i])
-                if status != general.OK:
-                    return 3, status, i
-                q[i] = other
+            q[rows[j]] = sub_q[j]
     return -1, 0, -1
 
 
@@ -186,17 +172,11 @@ def _risk_gradient_kernel(mu, cov, r, p, q, grad):
     argument, code, index = _risk_kernel(mu, cov, r, p, q)
     if argument >= 0:
         return argument, code, index
-    n = mu.shape[0]
-    radius = np.empty(n)
+    radius = np.empty(mu.shape[0])
     radius[:] = r
-    certified = np.empty(n, dtype=np.bool_)
-    rays.gradient(mu, cov, radius, grad, certified)
-    for i in range(n):
-        if not certified[i]:
-            gx, gy, status = general.gradient_case(mu[i, 0], mu[i, 1], cov[i, 0, 0], cov[i, 0, 1], cov[i, 1, 1], r)
-            if status != general.OK:
-                return 3, status, i
-            grad[i, 0], grad[i, 1] = gx, gy
+    code, index = _gradient_kernel(mu, cov, radius, grad)
+    if code:
+        return 3, code, index
     return -1, 0, -1
 
 

@@ -17,8 +17,10 @@ The search: a square lattice over the start, the goal and the estimates (padded 
 and each estimate's reach, below), the nodes with p_any ≤ δ free (the vehicle's own node
 always), A* over them (:mod:`papf.planning.lattice`), the path pulled straight along free
 lines of sight. When no route meets δ, the least-risk route: the least bound δ' (the
-smallest p_any of some lattice node) under which a route exists, found by bisection over
-the nodes' risks, and the route under it; it is flagged (``feasible = False``).
+p_any of some lattice node) under which a route exists, the value of the bottleneck
+(minimax) path, found by one Dijkstra search with max in place of the sum
+(:func:`papf.planning.lattice.bottleneck_level`), and the route under it; it is flagged
+(``feasible = False``).
 
 p_i is computed by eq. (12) (:func:`papf.planning.collision.collision_probability`) at the
 nodes where it is neither surely small nor surely large: with σ the largest standard
@@ -35,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from papf.planning.collision import collision_probability
-from papf.planning.lattice import _NO_LAZY, _astar, _pull, lattice_path
+from papf.planning.lattice import _NO_LAZY, _astar, _pull, bottleneck_level, lattice_path
 from papf.planning.point_risk import node_risk
 
 # A lattice over this square [m] at the resolution may hold at most max_nodes nodes: the
@@ -158,16 +160,10 @@ def plan_route(start, goal, means, covs, safety_radius: float, risk_bound: float
         free = free_under(bound)
         path = lattice_path(free, h, s, g)
         feasible = len(path) > 0
-        if not feasible:  # bisection over the nodes' risks
-            levels = np.unique(risk[risk > bound])
-            low, high = 0, len(levels) - 1
-            while low < high:
-                mid = (low + high) // 2
-                if len(lattice_path(free_under(levels[mid]), h, s, g)):
-                    high = mid
-                else:
-                    low = mid + 1
-            bound = float(levels[low])
+        if not feasible:  # the least bound under which a route exists: the bottleneck path's
+            # (a node near the start no riskier than the start is passable under any bound)
+            values = np.where(near & (risk <= here), -np.inf, risk)
+            bound = bottleneck_level(values, s, g)
             free = free_under(bound)
             path = lattice_path(free, h, s, g)
         pulled = _route_points(path, xs, ys, start, goal, free.astype(np.int8), h, _NO_LAZY, flags)

@@ -377,3 +377,23 @@ def numpy_papf():
             return numpy_papf_command(self, position, heading, goal, means, covs)
 
     return NumpyPAPF()
+
+
+def bisection_level(values, start, goal):
+    """The least bound under which the lattice has a path from ``start`` to ``goal`` over
+    nodes with ``values`` at most it (the start always passable), as ``planning/route.py``
+    found it before the bottleneck search: a bisection over the lattice's values, one A*
+    search (``lattice_path``) per step."""
+    from papf.planning.lattice import lattice_path
+
+    def path_under(level):
+        free = values <= level
+        free[start] = True
+        return len(lattice_path(free, 1.0, start, goal)) > 0
+
+    levels = np.unique(values[np.isfinite(values)])
+    low, high = 0, len(levels) - 1
+    while low < high:
+        mid = (low + high) // 2
+        low, high = (low, mid) if path_under(levels[mid]) else (mid + 1, high)
+    return float(levels[low])

@@ -94,6 +94,30 @@ def test_no_route_within_the_bound_gives_the_least_risk_route_flagged():
     assert not len(lattice_path(free_under(np.nextafter(route.bound, 0)), route.resolution, s, g))
 
 
+@pytest.mark.parametrize("seed", range(8))
+def test_the_bottleneck_level_is_the_least_bound_with_a_path(seed):
+    # the least-risk route's bound by one minimax search, against a bisection over the
+    # lattice's values with lattice_path (what route.py did before), on random lattices
+    # with -inf (always passable) nodes near the start, as route.py makes them
+    from papf.planning.lattice import bottleneck_level
+    from references import bisection_level
+
+    rng = np.random.default_rng(seed)
+    nx, ny = rng.integers(5, 40, 2)
+    values = rng.random((nx, ny)) ** 3
+    values[: nx // 3, : ny // 3][rng.random((nx // 3, ny // 3)) < 0.3] = -np.inf
+    s, g = (0, 0), (int(nx) - 1, int(ny) - 1)
+    level = bottleneck_level(values, s, g)
+
+    def path_under(bound):
+        free = values <= bound
+        free[s] = True
+        return len(lattice_path(free, 1.0, s, g)) > 0
+
+    assert level == bisection_level(values, s, g)  # the goal's own value is finite, so the level is too
+    assert path_under(level) and not path_under(np.nextafter(level, -np.inf))
+
+
 @pytest.mark.parametrize("seed", range(6))
 def test_the_lazy_search_finds_what_the_whole_lattice_gives(seed):
     """The route search evaluates the risk of the nodes it visits only; on the whole
