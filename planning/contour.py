@@ -161,14 +161,25 @@ def _level_point(inside, outside, level, R, sa, sb, da, db):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _integrate(which, R, sa, sb, da, db, gap):
+def _integrate(which, R, sa, sb, da, db, gap, graded):
     """∮ of the q (which = 0) or gradient (which = 1) integrand over the windows where
-    e^{−(F − F_min)/2} ≥ e^{−DROP}; returns (I0, I1, F_min, converged)."""
+    e^{−(F − F_min)/2} ≥ e^{−DROP}; returns (I0, I1, F_min, converged). Without
+    ``graded`` each window is tried by the Gauss–Hermite and trapezoid rules alone (its
+    ends and minima found, no inner break points); with it, also by the adaptive rule on
+    graded break points."""
     angles = np.empty(16)
     n = critical_angles(R, da, db, gap, angles)
     for j in range(n):
         angles[j] = angles[j] % _TWO_PI
     pts = np.sort(angles[:n])
+    # start the circle at its largest F, so that no window is cut at θ = 0: a window cut
+    # there has ends where the density has not fallen (not the trapezoid rule's premise),
+    # and the adaptive rule was seen to misjudge such a pair of pieces (2e-8 relative)
+    first = 0
+    for j in range(1, n):
+        if mahalanobis(pts[j], R, sa, sb, da, db) > mahalanobis(pts[first], R, sa, sb, da, db):
+            first = j
+    pts = np.concatenate((pts[first:], pts[:first] + _TWO_PI))
     pts = np.append(pts, pts[0] + _TWO_PI)
     values = np.empty(pts.shape[0])
     for j in range(pts.shape[0]):
@@ -187,7 +198,7 @@ def _integrate(which, R, sa, sb, da, db, gap):
             continue
         if f0 > level and f1 > level:
             if count > 1:  # a gap ends the contiguous run of windows: integrate it
-                r = _run(which, params, breaks, count)
+                r = _run(which, params, breaks, count, graded)
                 total0 += r[0]
                 total1 += r[1]
                 ok = ok and r[3]
@@ -201,7 +212,7 @@ def _integrate(which, R, sa, sb, da, db, gap):
         k = 1
         for step in (2.0, 8.0, 32.0, 128.0):  # the density down by e^-1, e^-4, e^-16, e^-64
             target = f_low + step
-            if target >= min(level, max(f0, f1)):
+            if not graded or target >= min(level, max(f0, f1)):
                 break
             piece[k] = _level_point(low, high, target, R, sa, sb, da, db)
             k += 1
@@ -214,7 +225,7 @@ def _integrate(which, R, sa, sb, da, db, gap):
             start = 1
         else:
             if count > 1:
-                r = _run(which, params, breaks, count)
+                r = _run(which, params, breaks, count, graded)
                 total0 += r[0]
                 total1 += r[1]
                 ok = ok and r[3]
@@ -223,7 +234,7 @@ def _integrate(which, R, sa, sb, da, db, gap):
             breaks[count] = piece[i]
             count += 1
     if count > 1:
-        r = _run(which, params, breaks, count)
+        r = _run(which, params, breaks, count, graded)
         total0 += r[0]
         total1 += r[1]
         ok = ok and r[3]
@@ -322,7 +333,7 @@ def _trapezoid(which, params, a, b):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _run(which, params, breaks, count):
+def _run(which, params, breaks, count, graded):
     bump = _bump(which, params, breaks, count)
     if bump[2]:
         return bump[0], bump[1], 0.0, True
@@ -336,6 +347,8 @@ def _run(which, params, breaks, count):
         t0, t1, ok = _trapezoid(which, params, a, b)
         if ok:
             return t0, t1, 0.0, True
+    if not graded:
+        return 0.0, 0.0, 0.0, False
     if which == 0:
         value, _, _, error = adaptive(COMPLEMENT, params, breaks, count, RTOL, 0.0)
         return value, 0.0, 0.0, error <= ACCEPT
@@ -346,13 +359,17 @@ def _run(which, params, breaks, count):
 @numba.njit(cache=True, error_model="numpy")
 def complement(R, sa, sb, da, db, gap):
     """(q, converged) for a mean inside the disk, in the eigenframe (lengths of order 1)."""
-    value, _, fmin, ok = _integrate(0, R, sa, sb, da, db, gap)
+    value, _, fmin, ok = _integrate(0, R, sa, sb, da, db, gap, False)
+    if not ok:
+        value, _, fmin, ok = _integrate(0, R, sa, sb, da, db, gap, True)
     return R / (_TWO_PI * sa * sb) * math.exp(-0.5 * fmin) * value, ok
 
 
 @numba.njit(cache=True, error_model="numpy")
 def gradient(R, sa, sb, da, db, gap):
     """(∂p/∂p_a, ∂p/∂p_b, converged): ∇_p p along the minor and major axes."""
-    ga, gb, fmin, ok = _integrate(1, R, sa, sb, da, db, gap)
+    ga, gb, fmin, ok = _integrate(1, R, sa, sb, da, db, gap, False)
+    if not ok:
+        ga, gb, fmin, ok = _integrate(1, R, sa, sb, da, db, gap, True)
     scale = R / (_TWO_PI * sa * sb) * math.exp(-0.5 * fmin)
     return scale * ga, scale * gb, ok

@@ -38,7 +38,7 @@ def test_isotropic_matches_noncentral_chi_square(complement):
                 want = isotropic_probability(offset, sigma, radius, complement=complement)
                 mu = np.array([offset * 0.6, offset * 0.8])
                 got = collision_probability(mu, sigma**2 * np.eye(2), radius, complement=complement)
-                assert got == pytest.approx(want, rel=RTOL), (sigma, ratio, offset)
+                assert got == pytest.approx(want, rel=RTOL, abs=0.0), (sigma, ratio, offset)
                 checked += 1
     assert checked > 100
 
@@ -49,7 +49,7 @@ def test_zero_offset_isotropic_is_closed_form():
         want = -np.expm1(-(radius**2) / (2 * sigma**2))
         assert collision_probability([0.0, 0.0], sigma**2 * np.eye(2), radius) == pytest.approx(want, rel=1e-12)
         q = collision_probability([0.0, 0.0], sigma**2 * np.eye(2), radius, complement=True)
-        assert q == pytest.approx(np.exp(-(radius**2) / (2 * sigma**2)), rel=1e-12)
+        assert q == pytest.approx(np.exp(-(radius**2) / (2 * sigma**2)), rel=1e-12, abs=0.0)
 
 
 def test_complement_keeps_its_digits_when_p_is_close_to_one():
@@ -58,7 +58,7 @@ def test_complement_keeps_its_digits_when_p_is_close_to_one():
     for radius in (7.0, 6.5, 6.0, 5.5):
         want = isotropic_probability(0.0, sigma, radius, complement=True)
         got = collision_probability([0.0, 0.0], np.eye(2), radius, complement=True)
-        assert got == pytest.approx(want, rel=RTOL)
+        assert got == pytest.approx(want, rel=RTOL, abs=0.0)
         assert 1e-11 < want < 1e-6
 
 
@@ -73,8 +73,8 @@ def test_general_covariances_match_scipy_quad_along_the_other_axis():
     q = collision_probability(mu, cov, radius, complement=True)
     checked = 0
     for i in np.flatnonzero(in_domain(p)):
-        assert p[i] == pytest.approx(major_axis_probability(mu[i], cov[i], radius[i]), rel=RTOL)
-        assert q[i] == pytest.approx(major_axis_probability(mu[i], cov[i], radius[i], complement=True), rel=RTOL)
+        assert p[i] == pytest.approx(major_axis_probability(mu[i], cov[i], radius[i]), rel=RTOL, abs=0.0)
+        assert q[i] == pytest.approx(major_axis_probability(mu[i], cov[i], radius[i], complement=True), rel=RTOL, abs=0.0)
         checked += 1
     assert checked > 200
 
@@ -121,7 +121,7 @@ def test_hard_cases_match_30_digit_mpmath(condition, ratio, offset, complement):
     want = _mp_minor_axis(mu, cov, radius, complement)
     p = collision_probability(mu, cov, radius)
     assert in_domain(p)
-    assert collision_probability(mu, cov, radius, complement=complement) == pytest.approx(want, rel=RTOL)
+    assert collision_probability(mu, cov, radius, complement=complement) == pytest.approx(want, rel=RTOL, abs=0.0)
 
 
 @pytest.mark.parametrize(
@@ -176,3 +176,20 @@ def test_chord_rule_agrees_with_the_rule_it_replaced():
             assert np.isfinite(before[keep]).all()
             rel = np.abs(now[keep] / before[keep] - 1)
             assert rel.max() <= 1e-10, np.sort(rel)[-5:]
+
+
+def test_complement_whose_window_wraps_round_angle_zero():
+    # q for a mean inside the disk whose window around the least Mahalanobis distance on
+    # the circle spans θ = 0 of the eigenframe: the contour method cut it there and the
+    # adaptive rule returned 2.2e-8 too much (found by comparing issue 15's rules with the
+    # previous ones); the circle now starts at its largest F
+    mu = np.array([1.600029803094751, 2.3665047714604843])
+    cov = np.array([[0.5135082611909061, -0.003432302476829284], [-0.003432302476829284, 0.5626749787111072]])
+    radius = 6.697963561606814
+    # (collision_probability takes this case by the ray rule; the general method, which
+    # takes such q where the ray rule does not certify, is called alone)
+    want = _mp_minor_axis(mu, cov, radius, True)
+    _, m, c, r = _prepare(mu[None], cov[None], radius)
+    assert probability_of_all(m, c, r, False)[0] > 0.99  # q is integrated directly
+    assert probability_of_all(m, c, r, True)[0] == pytest.approx(want, rel=RTOL, abs=0.0)
+    assert collision_probability(mu, cov, radius, complement=True) == pytest.approx(want, rel=RTOL, abs=0.0)
