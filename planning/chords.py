@@ -33,6 +33,8 @@ from papf.planning.integrands import CHORD, chord_offsets, log_chord_integrand
 from papf.planning.normal import LOG_SQRT_2PI, log_chord
 from papf.planning.quadrature import adaptive
 
+# The window holds t where ln f is within DROP of its maximum: the mass outside it is
+# below e^{−DROP}/(1 − e^{−DROP}) ≈ 1.3e-14 of the total.
 DROP = 32.0
 # The window is integrated by the trapezoid rule in s, from ``START_INTERVALS`` intervals,
 # halved up to ``MAX_INTERVALS``: accepted when the extrapolated error is below
@@ -245,7 +247,7 @@ def probability(R, sa, sb, da, db):
     c = min(max(da, -R), R)
     lo, hi = min(c, 0.0), max(c, 0.0)
     t_mode, peak = _mode(lo, hi, R, sa, sb, da, db)
-    if peak + math.log(2.0 * R) < -746.0:  # p ≤ 2R f(mode) is below the smallest double
+    if peak + MODE_LOSS + math.log(2.0 * R) < -746.0:  # p ≤ 2R max f is below the smallest double
         return 0.0, True
     level = peak - DROP
     reach = (math.sqrt(2.0 * DROP) + 1.0) * sa  # f falls at least as fast as φ_a beyond the bracket
