@@ -64,17 +64,6 @@ CROSSING_RTOL = 0.02
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _log_f(t, R, sa, sb, da, db):
-    """ln f(t) at a point t of the minor axis, with h − |d_b| formed as
-    ((R − |d_b|)(R + |d_b|) − t²)/(h + |d_b|), without cancellation."""
-    h = math.sqrt((R - t) * (R + t))
-    if h <= 0.0:
-        return -math.inf  # the chord has no length at t = ±R
-    adb = abs(db)
-    return log_chord_integrand(t - da, h, ((R - adb) * (R + adb) - t * t) / (h + adb), sa, sb, db)
-
-
-@numba.njit(cache=True, error_model="numpy")
 def _ratio(t_minus_da, h, h_minus_db, sa, sb, db, offset):
     """f/f(mode) from t − d_a, h and h − |d_b|, with D(h) from error functions rather
     than in logarithms (about three times cheaper); ``offset`` = ln f(mode) + ln σ_a + ln √(2π).
@@ -100,19 +89,18 @@ def _ratio(t_minus_da, h, h_minus_db, sa, sb, db, offset):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _integrand(s, R, sa, sb, da, db, offset, direct):
-    """f(t)/f(mode) dt/ds at t = R sin s (dt/ds = h = R cos s)."""
+def _integrand(s, R, sa, sb, da, db, peak, offset, direct):
+    """f(t)/f(mode) dt/ds at t = R sin s (dt/ds = h = R cos s); ``peak`` = ln f(mode)."""
     t_minus_da, h, h_minus_db = chord_offsets(s, R, da, db)
     if h <= 0.0:
         return 0.0
     if direct:
         return _ratio(t_minus_da, h, h_minus_db, sa, sb, db, offset) * h
-    peak = offset - math.log(sa) - LOG_SQRT_2PI
     return math.exp(log_chord_integrand(t_minus_da, h, h_minus_db, sa, sb, db) - peak) * h
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _trapezoid(a, b, tolerance, R, sa, sb, da, db, offset, direct):
+def _trapezoid(a, b, tolerance, R, sa, sb, da, db, peak, offset, direct):
     """(∫_a^b f/f(mode) dt/ds ds, certified) by the trapezoid rule in s, halving the step
     until the error extrapolated from three nested rules is below ``tolerance`` (relative)
     or ``MAX_INTERVALS`` is reached.
@@ -124,10 +112,11 @@ def _trapezoid(a, b, tolerance, R, sa, sb, da, db, offset, direct):
     nested rules measure it (as in :func:`papf.planning.rays._converged`)."""
     n = START_INTERVALS
     step = (b - a) / n
-    ends = 0.5 * (_integrand(a, R, sa, sb, da, db, offset, direct) + _integrand(b, R, sa, sb, da, db, offset, direct))
+    ends = 0.5 * (_integrand(a, R, sa, sb, da, db, peak, offset, direct)
+                  + _integrand(b, R, sa, sb, da, db, peak, offset, direct))
     total = coarse = coarser = ends
     for k in range(1, n):
-        value = _integrand(a + k * step, R, sa, sb, da, db, offset, direct)
+        value = _integrand(a + k * step, R, sa, sb, da, db, peak, offset, direct)
         total += value
         if k % 2 == 0:
             coarse += value
@@ -146,7 +135,7 @@ def _trapezoid(a, b, tolerance, R, sa, sb, da, db, offset, direct):
             return t2, False
         extra = 0.0
         for k in range(n):
-            extra += _integrand(a + (k + 0.5) * step, R, sa, sb, da, db, offset, direct)
+            extra += _integrand(a + (k + 0.5) * step, R, sa, sb, da, db, peak, offset, direct)
         n *= 2
         step *= 0.5
         t0, t1, t2 = t1, t2, 0.5 * t2 + extra * step
@@ -255,11 +244,12 @@ def probability(R, sa, sb, da, db):
     t_lo = _window_end(t_mode, max(-R, lo - reach), level, R, sa, sb, da, db)
     offset = peak + math.log(sa) + LOG_SQRT_2PI
     direct = peak >= DIRECT_FROM
-    breaks = np.array([math.asin(t_lo / R), math.asin(t_mode / R), math.asin(t_hi / R)])
+    s_lo, s_hi = math.asin(t_lo / R), math.asin(t_hi / R)
     tolerance = max(TRAPEZOID_RTOL, NOISE * R / sa)
-    value, ok = _trapezoid(breaks[0], breaks[2], tolerance, R, sa, sb, da, db, offset, direct)
+    value, ok = _trapezoid(s_lo, s_hi, tolerance, R, sa, sb, da, db, peak, offset, direct)
     if ok:
         return math.exp(peak) * value, True
+    breaks = np.array([s_lo, math.asin(t_mode / R), s_hi])
     params = np.array([R, sa, sb, da, db, peak])
     value, _, _, error = adaptive(CHORD, params, breaks, 3, RTOL, 0.0)
     return math.exp(peak) * value, error <= ACCEPT

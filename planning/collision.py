@@ -43,10 +43,9 @@ def _prepare(mu_rel, cov, radius):
     return shape, mu, cov, radius
 
 
-def _raise_outside(status, mu, cov, radius):
-    """ValueError for the first case the general method could not certify."""
-    i = int(np.flatnonzero(status)[0])
-    if status[i] == general.OUTSIDE_DOMAIN:
+def _raise_outside(code, i, mu, cov, radius):
+    """ValueError for case ``i``, which the general method could not certify (status ``code``)."""
+    if code == general.OUTSIDE_DOMAIN:
         sa = float(np.sqrt(np.linalg.eigvalsh(cov[i])[0]))
         span = (float(np.hypot(*mu[i])) + float(radius[i])) / sa
         raise ValueError(
@@ -93,18 +92,12 @@ def _gradient_kernel(mu, cov, radius, out):
     return 0, -1
 
 
-def _raise_status(code, index, mu, cov, radius):
-    status = np.zeros(radius.shape[0], dtype=np.int8)
-    status[index] = code
-    _raise_outside(status, mu, cov, radius)
-
-
 def _probability(mu, cov, radius, complement):
     """p (or q) for flat validated inputs (n, 2), (n, 2, 2), (n,)."""
     value = np.empty(radius.shape[0])
     code, index = _probability_kernel(mu, cov, radius, complement, value)
     if code:
-        _raise_status(code, index, mu, cov, radius)
+        _raise_outside(code, index, mu, cov, radius)
     return value
 
 
@@ -112,7 +105,7 @@ def _gradient(mu, cov, radius):
     grad = np.empty((radius.shape[0], 2))
     code, index = _gradient_kernel(mu, cov, radius, grad)
     if code:
-        _raise_status(code, index, mu, cov, radius)
+        _raise_outside(code, index, mu, cov, radius)
     return grad
 
 
@@ -190,21 +183,16 @@ def _planner_batch(mu_rel, cov, radius) -> bool:
 def _flat_batch(mu_rel, cov, radius) -> bool:
     """Whether the arguments are a flat batch: the planner's call, or one with an (n,) float
     array of radii."""
-    if _planner_batch(mu_rel, cov, radius):
-        return True
-    return (isinstance(mu_rel, np.ndarray) and isinstance(cov, np.ndarray) and isinstance(radius, np.ndarray)
-            and mu_rel.ndim == 2 and mu_rel.shape[1] == 2 and cov.shape == (mu_rel.shape[0], 2, 2)
-            and radius.shape == (mu_rel.shape[0],) and mu_rel.dtype == float and cov.dtype == float
-            and radius.dtype == float)
+    if isinstance(radius, np.ndarray) and radius.dtype == float and radius.shape == np.shape(mu_rel)[:1]:
+        return _planner_batch(mu_rel, cov, 1.0)
+    return _planner_batch(mu_rel, cov, radius)
 
 
 def _raise_defect(argument, code, index, mu, cov, radius):
     """The ValueError of a defect or an uncertified case the planner kernels reported."""
     radii = np.full(mu.shape[0], float(radius))
     if argument == 3:
-        status = np.zeros(mu.shape[0], dtype=np.int8)
-        status[index] = code
-        _raise_outside(status, mu, cov, radii)
+        _raise_outside(code, index, mu, cov, radii)
     check_batch(mu, cov, radii)  # names the defect
     raise AssertionError("unreachable: the kernel found a defect that check_batch does not")
 

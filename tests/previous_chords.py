@@ -15,8 +15,7 @@ import numba
 import numpy as np
 
 from papf.planning import contour, general, rays
-from papf.planning.chords import _log_f
-from papf.planning.integrands import CHORD
+from papf.planning.integrands import CHORD, log_chord_integrand
 from papf.planning.quadrature import HERMITE_W, HERMITE_X, adaptive
 
 DROP = 70.0
@@ -24,6 +23,17 @@ HERMITE_RTOL = 1e-13
 RTOL = 1e-11
 ACCEPT = 1e-10
 _INV_PHI = 0.5 * (math.sqrt(5.0) - 1.0)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _log_f(t, R, sa, sb, da, db):
+    """ln f(t) at a point t of the minor axis, with h − |d_b| formed as
+    ((R − |d_b|)(R + |d_b|) − t²)/(h + |d_b|), without cancellation."""
+    h = math.sqrt((R - t) * (R + t))
+    if h <= 0.0:
+        return -math.inf  # the chord has no length at t = ±R
+    adb = abs(db)
+    return log_chord_integrand(t - da, h, ((R - adb) * (R + adb) - t * t) / (h + adb), sa, sb, db)
 
 
 @numba.njit(cache=True, error_model="numpy")
