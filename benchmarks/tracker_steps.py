@@ -76,6 +76,11 @@ def main():
         before, default, ratio, lo, hi = paired(lambda: step_time("ekf", n, **BEFORE), lambda: step_time("ekf", n))
         print(f"  ekf  {n:>3d} obstacles  before {before * 1e3:6.2f} ms, default {default * 1e3:6.2f} ms "
               f"per step (before/default {ratio:.2f}, passes {lo:.2f}-{hi:.2f})")
+    print("the default EKF (soft updates, PDA-weighted) beside the same tracker with hard updates (soft_update=false)")
+    for n in (3, 30):
+        hard, soft, ratio, lo, hi = paired(lambda: step_time("ekf", n, soft_update=False), lambda: step_time("ekf", n))
+        print(f"  ekf  {n:>3d} obstacles  hard {hard * 1e3:6.2f} ms, soft {soft * 1e3:6.2f} ms per step "
+              f"(hard/soft {ratio:.2f}, passes {lo:.2f}-{hi:.2f})")
     print("the default EKF beside the code path before the compiled gating (association geometry, view probability "
           "and admission in NumPy: tests/references.py numpy_code_path)")
     for name in ("ekf", "ukf"):

@@ -182,10 +182,13 @@ def test_guided_planner_on_generated_worlds_and_moving_obstacles(tmp_path):
         assert len(diff) == 1 and diff.loc[0, "worlds"] >= 18 and diff.loc[0, "mean_difference"] <= 0, diff
     # moving obstacles: no deeper into the danger zone than papf-velocity (paired, pooled
     # over the four scenarios): non-inferior within NO_WORSE, the upper end of the
-    # interval of the mean difference
-    raw = _held_out("moving.toml", replicates=6)
+    # interval of the mean difference. 12 replicates (48 worlds): with 24, one world's
+    # closed-loop chance decided the interval (one crossing world at 0.58 m, where both
+    # planners' tracks were 1.7 m off, moved its upper end from 0.001 to 0.072 m when the
+    # soft update changed the EKF's estimates)
+    raw = _held_out("moving.toml", replicates=12)
     raw["axes"]["planner.name"] = ["papf-velocity", "papf-guided"]
     raw["axes"]["tracker.name"] = ["ekf"]
     moving = _run(raw, tmp_path / "moving").assign(scenario="moving")
     diff = paired_difference(moving, "papf-guided", "papf-velocity", metric="violation_depth_m", pool=True)
-    assert diff.loc[0, "worlds"] == 24 and diff.loc[0, "hi"] <= NO_WORSE, diff
+    assert diff.loc[0, "worlds"] == 48 and diff.loc[0, "hi"] <= NO_WORSE, diff

@@ -61,7 +61,7 @@ def test_the_clutter_test_keeps_a_prior_out_of_view_from_taking_clutter():
     clutter = Scan(0.0, np.array([[29.5, 0.0]]), R, pose, np.array([-1]), 30.0, 2 * math.pi, 0.95, 0.5)
     moved = {}
     for test in (False, True):
-        tracker = KalmanTracker(clutter_test=test)
+        tracker = KalmanTracker(clutter_test=test, soft_update=False)  # the test alone, hard updates
         tracker.reset(scenario, np.random.default_rng(0))
         est = tracker.update(0.0, pose, clutter)
         moved[test] = float(np.hypot(*(est.means[0] - (36.0, 0.0))))
@@ -116,3 +116,64 @@ def test_the_chance_of_being_inside_after_misses_is_the_weighted_normal_mass():
     for edge, misses, pd in ((0.5, [0.3], 0.95), (1.0, [0.5, 0.8, -0.3], 0.9), (2.0, [], 0.95)):
         w = np.prod([1 - pd * (s <= a) for a in misses], axis=0) if misses else np.ones_like(s)
         assert inside_after_misses(edge, misses, pd) == pytest.approx(np.sum(w * (s <= edge)) / w.sum(), abs=3e-3)
+
+
+def test_the_moment_matched_mixture_has_the_mixtures_mean_and_covariance():
+    from papf.tracking.filters import moment_matched
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        x0, x1 = rng.normal(size=2), rng.normal(size=2)
+        A, B = rng.normal(size=(2, 2)), rng.normal(size=(2, 2))
+        P0, P1 = A @ A.T + 0.1 * np.eye(2), B @ B.T + 0.1 * np.eye(2)
+        w = rng.uniform()
+        mean = (1 - w) * x0 + w * x1  # the mixture's moments, term by term
+        second = (1 - w) * (P0 + np.outer(x0, x0)) + w * (P1 + np.outer(x1, x1))
+        x, P = moment_matched(x0, P0, x1, P1, w)
+        np.testing.assert_allclose(x, mean, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(P, second - np.outer(mean, mean), rtol=0, atol=1e-12)
+
+
+def test_association_weights_are_pda_weights_of_one_validated_detection():
+    from papf.tracking.gating import association_weights, innovation_distances
+
+    rng = np.random.default_rng(5)
+    means = rng.uniform(5, 25, (3, 2))
+    covs = np.array([[[2.0, 0.3], [0.3, 1.0]], [[0.01, 0.0], [0.0, 0.02]], [[4.0, -1.0], [-1.0, 3.0]]])
+    pose = np.array([1.0, -2.0, 0.4])
+    z = range_bearing(means + rng.normal(0, 1.0, (3, 2)), pose)
+    detection, clutter = np.array([0.3, 0.95, 0.0]), np.array([0.004, 0.01, 0.02])
+    pairs = [(0, 0), (1, 1), (2, 2), (0, 1)]
+    d2, log_det = innovation_distances(means, covs, z, R, pose)
+    weights = association_weights(pairs, means, covs, z, R, pose, detection, clutter, 0.999)
+    for (t, d), w in zip(pairs, weights):
+        # Bar-Shalom's form: β = L / (1 − P P_G + L), L = P N(y; 0, S) / λ
+        L = detection[t] * math.exp(-0.5 * d2[t, d]) / (2 * math.pi * math.exp(0.5 * log_det[t])) / clutter[d]
+        assert w == pytest.approx(L / (1 - detection[t] * 0.999 + L), rel=1e-12, abs=0.0)
+    assert weights[2] == 0.0  # an obstacle that cannot be detected: the detection is clutter
+    no_clutter = association_weights(pairs, means, covs, z, R, pose, detection, np.zeros(3), 0.999)
+    assert (no_clutter[:2] == 1.0).all()
+    assert association_weights([], means, covs, z, R, pose, detection, clutter, 0.999).shape == (0,)
+
+
+@pytest.mark.parametrize("filter_name", ["ekf", "ukf", "converted-kf"])
+def test_a_prior_that_took_an_ambiguous_clutter_detection_stays_broad_enough_to_find_its_obstacle(filter_name):
+    # a broad prior 33 m away, its obstacle at 29 m inside the 30 m range: the first scan
+    # misses the obstacle and holds one clutter detection at the edge, near the prior but
+    # 4 m from the obstacle; the clutter test admits it (the likelier reading), with odds
+    # of about 3:1. The hard update collapses the prior onto the clutter; the soft update
+    # (PDA, the mixture of "clutter" and "obstacle") keeps the doubt in the covariance, so
+    # the obstacle's own detections then pull the track to it three times faster
+    truth, prior, clutter = (29.0, -2.5), (33.0, 0.0), (29.7, 0.06)
+    scenario = Scenario("edge", (0.0, 0.0), (30.0, 0.0), (ObstaclePrior(prior, ((4.0, 0.0), (0.0, 4.0)), truth=truth),))
+    pose = np.zeros(3)
+    error = {}
+    for soft in (False, True):
+        tracker = KalmanTracker(filter=filter_name, soft_update=soft)
+        tracker.reset(scenario, np.random.default_rng(0))
+        est = tracker.update(0.0, pose, Scan(0.0, np.array([clutter]), R, pose, np.array([-1]), 30.0, 2 * math.pi, 0.95, 0.5))
+        assert float(np.hypot(*(est.means[0] - prior))) > 2.0  # taken either way
+        for k in range(1, 5):
+            est = tracker.update(0.1 * k, pose, _scan([truth], pose, 0.1 * k))
+        error[soft] = float(np.hypot(*(est.means[0] - truth)))
+    assert error[True] < 0.5 * error[False]

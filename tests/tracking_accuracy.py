@@ -17,7 +17,8 @@ from papf.tracking import RangeBearingSensor, make_tracker
 # the track management before issue 12 (today's code path in the benchmarks, beside the
 # default): association only while surely in view, no priority for confirmed tracks, no
 # clutter test, the NIS monitor restarting tracks from their latest detection, 3 of 5
-BEFORE = dict(in_view_only=True, confirmed_first=False, clutter_test=False, divergence="nis", confirm=(3, 5))
+BEFORE = dict(in_view_only=True, confirmed_first=False, clutter_test=False, divergence="nis", confirm=(3, 5),
+              soft_update=False)
 
 
 def accuracy(seeds, *, tracker="ekf", start="prior", scenario="paper-case2", max_steps=None, **tracker_params):

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import functools
 
+import numba
 import numpy as np
 
 from papf.core.angles import wrap_scalar
@@ -87,6 +88,24 @@ def repair_covariance(P: np.ndarray) -> tuple[np.ndarray, bool]:
     return (v * np.maximum(w, floor)) @ v.T, True
 
 
+@numba.njit(cache=True)
+def moment_matched(x0, P0, x1, P1, weight):
+    """(x, P) of the mixture (1 − w) N(x0, P0) + w N(x1, P1) matched by its first two
+    moments: x = x0 + w d, P = (1 − w) P0 + w P1 + w (1 − w) d dᵀ with d = x1 − x0 (the
+    PDA update of a track with one detection that is its obstacle's with probability w).
+    Compiled: it runs once per update, where NumPy's per-call cost is the whole cost."""
+    n = x0.shape[0]
+    x = np.empty(n)
+    P = np.empty((n, n))
+    spread = weight * (1.0 - weight)
+    for i in range(n):
+        x[i] = x0[i] + weight * (x1[i] - x0[i])
+    for i in range(n):
+        for j in range(n):
+            P[i, j] = (1.0 - weight) * P0[i, j] + weight * P1[i, j] + spread * (x1[i] - x0[i]) * (x1[j] - x0[j])
+    return x, P
+
+
 def _position_jacobian(x, pose, dim):
     """H = ∂h/∂x for one state column: the range/bearing Jacobian in the position block."""
     return point_range_bearing_jacobian(x[0, 0], x[1, 0], pose, dim)
@@ -117,6 +136,12 @@ class _ColumnStateFilter:
         self.kf.P, repaired = repair_covariance(self.kf.P)
         y = self.kf.y.reshape(2)
         return float(y @ self.kf.SI @ y), repaired
+
+    def blend(self, x0, P0, weight):
+        """Replace the updated state by its moment-matched mixture with the state before
+        the update (x0, P0), the update weighted by ``weight`` (:func:`moment_matched`)."""
+        x, self.kf.P = moment_matched(x0, P0, self.kf.x[:, 0], self.kf.P, weight)
+        self.kf.x = x.reshape(-1, 1)
 
     @property
     def mean(self):
@@ -183,6 +208,10 @@ class UKFFilter:
         self.kf.P, repaired = repair_covariance(self.kf.P)
         y = np.asarray(self.kf.y).reshape(2)
         return float(y @ self.kf.SI @ y), repaired
+
+    def blend(self, x0, P0, weight):
+        """As :meth:`EKFFilter.blend`."""
+        self.kf.x, self.kf.P = moment_matched(x0, P0, np.asarray(self.kf.x).reshape(-1), self.kf.P, weight)
 
     @property
     def mean(self):

@@ -29,31 +29,77 @@ def _wrap(a):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _predicted(means, covs, R, pose, t):
+    """Track t's predicted measurement ẑ = h(μ) = (ρ, b) and its innovation covariance
+    S = H P Hᵀ + R, as (ρ, b, s00, s01, s10, s11)."""
+    dx, dy = means[t, 0] - pose[0], means[t, 1] - pose[1]
+    rho = math.hypot(dx, dy)
+    bearing = _wrap(math.atan2(dy, dx) - pose[2])
+    r = max(rho, MIN_RANGE)
+    h00, h01, h10, h11 = dx / r, dy / r, -dy / (r * r), dx / (r * r)
+    p00, p01, p10, p11 = covs[t, 0, 0], covs[t, 0, 1], covs[t, 1, 0], covs[t, 1, 1]
+    a00, a01 = h00 * p00 + h01 * p10, h00 * p01 + h01 * p11  # H P
+    a10, a11 = h10 * p00 + h11 * p10, h10 * p01 + h11 * p11
+    s00 = a00 * h00 + a01 * h01 + R[0, 0]  # H P Hᵀ + R
+    s01 = a00 * h10 + a01 * h11 + R[0, 1]
+    s10 = a10 * h00 + a11 * h01 + R[1, 0]
+    s11 = a10 * h10 + a11 * h11 + R[1, 1]
+    return rho, bearing, s00, s01, s10, s11
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _distance(z, d, rho, bearing, s00, s01, s10, s11):
+    """Detection d's squared Mahalanobis distance yᵀS⁻¹y from ẑ = (ρ, b), and det S."""
+    det = s00 * s11 - s01 * s10
+    i00, i01, i10, i11 = s11 / det, -s01 / det, -s10 / det, s00 / det
+    y0 = z[d, 0] - rho
+    y1 = _wrap(z[d, 1] - bearing)
+    return y0 * (i00 * y0 + i01 * y1) + y1 * (i10 * y0 + i11 * y1), det
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _innovations(means, covs, z, R, pose):
     n, m = means.shape[0], z.shape[0]
     d2 = np.empty((n, m))
     log_det = np.empty(n)
     for t in range(n):
-        dx, dy = means[t, 0] - pose[0], means[t, 1] - pose[1]
-        rho = math.hypot(dx, dy)
-        bearing = _wrap(math.atan2(dy, dx) - pose[2])
-        r = max(rho, MIN_RANGE)
-        h00, h01, h10, h11 = dx / r, dy / r, -dy / (r * r), dx / (r * r)
-        p00, p01, p10, p11 = covs[t, 0, 0], covs[t, 0, 1], covs[t, 1, 0], covs[t, 1, 1]
-        a00, a01 = h00 * p00 + h01 * p10, h00 * p01 + h01 * p11  # H P
-        a10, a11 = h10 * p00 + h11 * p10, h10 * p01 + h11 * p11
-        s00 = a00 * h00 + a01 * h01 + R[0, 0]  # H P Hᵀ + R
-        s01 = a00 * h10 + a01 * h11 + R[0, 1]
-        s10 = a10 * h00 + a11 * h01 + R[1, 0]
-        s11 = a10 * h10 + a11 * h11 + R[1, 1]
-        det = s00 * s11 - s01 * s10
-        log_det[t] = math.log(det)
-        i00, i01, i10, i11 = s11 / det, -s01 / det, -s10 / det, s00 / det
+        rho, bearing, s00, s01, s10, s11 = _predicted(means, covs, R, pose, t)
+        log_det[t] = math.log(s00 * s11 - s01 * s10)
         for d in range(m):
-            y0 = z[d, 0] - rho
-            y1 = _wrap(z[d, 1] - bearing)
-            d2[t, d] = y0 * (i00 * y0 + i01 * y1) + y1 * (i10 * y0 + i11 * y1)
+            d2[t, d] = _distance(z, d, rho, bearing, s00, s01, s10, s11)[0]
     return d2, log_det
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _pair_weights(means, covs, z, R, pose, tracks, detections, detection, clutter, gate_probability):
+    out = np.empty(tracks.shape[0])
+    for i in range(tracks.shape[0]):
+        t, d = tracks[i], detections[i]
+        rho, bearing, s00, s01, s10, s11 = _predicted(means, covs, R, pose, t)
+        d2, det = _distance(z, d, rho, bearing, s00, s01, s10, s11)
+        log_track = math.log(detection[t]) - 0.5 * d2 - math.log(_TWO_PI) - 0.5 * math.log(det)
+        rest = 1.0 - detection[t] * gate_probability
+        if rest <= 0.0 or clutter[d] <= 0.0:
+            out[i] = 1.0
+        else:
+            out[i] = 1.0 / (1.0 + math.exp(math.log(rest) + math.log(clutter[d]) - log_track))
+    return out
+
+
+def association_weights(pairs, means, covs, z, R, pose, detection, clutter, gate_probability: float) -> np.ndarray:
+    """(k,) the probability that each assigned detection came from its track rather than
+    from clutter: PDA's weight for a single validated detection (Bar-Shalom and Tse),
+    β = L₁ / (L₁ + L₀) with L₁ = P N(y; 0, S), P the track's chance of being detected
+    (``detection``: P_d times the chance its obstacle is in view), and L₀ = (1 − P P_G) λ_c,
+    the detection being clutter while the obstacle went undetected (P_G the gate
+    probability, λ_c = ``clutter``, the clutter density at the detection)."""
+    pairs = np.asarray(pairs, np.int64).reshape(-1, 2)
+    return _pair_weights(np.ascontiguousarray(means, float).reshape(-1, 2),
+                         np.ascontiguousarray(covs, float).reshape(-1, 2, 2), np.ascontiguousarray(z, float).reshape(-1, 2),
+                         np.ascontiguousarray(R, float), np.ascontiguousarray(pose, float),
+                         np.ascontiguousarray(pairs[:, 0]), np.ascontiguousarray(pairs[:, 1]),
+                         np.ascontiguousarray(detection, float), np.ascontiguousarray(clutter, float),
+                         float(gate_probability))
 
 
 def innovation_distances(means, covs, z, R, pose) -> tuple[np.ndarray, np.ndarray]:

@@ -15,7 +15,7 @@ from papf.core.tracker import Tracker
 from papf.tracking.association import GNNAssociator
 from papf.tracking.estimates import EstimateSet
 from papf.tracking.filters import FILTERS
-from papf.tracking.gating import surely_in_view
+from papf.tracking.gating import association_weights, surely_in_view
 from papf.tracking.management import (
     INITIATORS,
     MissDeletion,
@@ -76,6 +76,17 @@ class KalmanTracker(Tracker):
         view by the scans since its last detection in which nothing came inside its gate
         while it was not surely in view (:mod:`papf.tracking.negative_information`): a prior
         whose obstacle is just beyond the range does not take the clutter there
+    soft_update : weigh each assigned detection's update by the probability that it is the
+        track's obstacle rather than clutter (PDA with one validated detection:
+        :func:`papf.tracking.gating.association_weights`), the estimate then the
+        moment-matched mixture of the updated and the predicted state
+        (:func:`papf.tracking.filters.moment_matched`). On by default: a broad prior at the
+        edge of coverage that takes a clutter detection on uncertain odds keeps that doubt
+        in its covariance, so its obstacle's detections still gate when they come. Elsewhere
+        the update is nearly the filter's own: on case 2 (5 runs, 19,053 updates) half the
+        weights fall short of 1 by less than 2e-5, 99 % by less than 1.3e-3, and 0.14 % by
+        more than 0.01.
+        The filter wrapper must offer ``blend(x0, P0, weight)``
 
     ``start``, ``confirm`` and ``delete_after`` may likewise be a part: an object with
     ``initial_tracks(scenario, model)`` (an initiator), ``keep(track)`` (a confirmation,
@@ -99,6 +110,7 @@ class KalmanTracker(Tracker):
     confirmed_first: bool = True
     clutter_test: bool = True
     negative_information: bool = False
+    soft_update: bool = True
 
     def __post_init__(self):
         self.follows_scenario = isinstance(self.model, str) and self.model == "auto"
@@ -153,7 +165,7 @@ class KalmanTracker(Tracker):
                   "divergence": self.divergence, "nis_window": self.nis_window,
                   "nis_reset_probability": self.nis_reset_probability, "in_view_only": self.in_view_only,
                   "confirmed_first": self.confirmed_first, "clutter_test": self.clutter_test,
-                  "negative_information": self.negative_information}
+                  "negative_information": self.negative_information, "soft_update": self.soft_update}
         return params
 
     @property
@@ -217,7 +229,7 @@ class KalmanTracker(Tracker):
         # clutter, the track's P_d weighted by the chance that its obstacle is in view: a
         # broad prior at the edge of coverage takes no clutter while its obstacle is away
         detection = clutter = None
-        if self.clutter_test and len(means):
+        if (self.clutter_test or self.soft_update) and len(means):
             detection = scan.detection_probability * scan.view_probability(means, covs)
             clutter = scan.clutter_density(z[:, 0])
             if self.negative_information:
@@ -225,8 +237,10 @@ class KalmanTracker(Tracker):
                     if track.edge is not None:
                         detection[ti] *= track.edge.view_factor(means[ti], covs[ti], pose, scan.max_range,
                                                                 scan.detection_probability)
+        tested = self.clutter_test and detection is not None
         pairs, missed, unused, gated = self.associator.associate_gated(
-            means, covs, z, scan.R, pose, eligible=eligible, first=first, detection=detection, clutter=clutter)
+            means, covs, z, scan.R, pose, eligible=eligible, first=first, detection=detection if tested else None,
+            clutter=clutter if tested else None)
         if self.negative_information:
             paired = {ti for ti, _ in pairs}
             for ti, track in enumerate(self._tracks):
@@ -238,9 +252,17 @@ class KalmanTracker(Tracker):
                     track.edge.miss(means[ti], covs[ti], pose, scan.max_range)
         if not self.in_view_only:
             missed = [ti for ti in missed if in_view[ti]]
-        for ti, di in pairs:
+        weights = np.ones(len(pairs))
+        if self.soft_update and pairs:
+            weights = association_weights(pairs, means, covs, z, scan.R, pose, detection, clutter,
+                                          getattr(self.associator, "gate_probability", 1.0))
+        for (ti, di), weight in zip(pairs, weights):
             track = self._tracks[ti]
+            if weight < 1.0:
+                x0, P0 = (np.array(a, float) for a in track.filter.state_view())
             nis, repaired = track.filter.update(z[di], pose, scan.R)
+            if weight < 1.0:
+                track.filter.blend(x0, P0, weight)
             self.nis.append(nis)
             self.repaired_covariances += int(repaired)
             track.last_update = time
