@@ -4,9 +4,10 @@ O1/O2/O3: position RMSE while in view, coverage in view (a confirmed track withi
 the share of steps after the first scan whose ANEES over the runs lies in its two-sided
 95 % band, confirmed clutter tracks, track breaks and NIS restarts, on two disjoint seed
 sets, with tracks started from the prior map and from measurements (and, with the prior,
-the default with ``negative_information``); and the UKF beside the EKF.
+the default with ``negative_information``); the UKF beside the EKF; and the default on
+two sets of 60 runs (seeds 0-59 and 60-119).
 
-Run: ``.venv/bin/python benchmarks/tracking_accuracy.py`` (about 6 minutes). Prints the
+Run: ``.venv/bin/python benchmarks/tracking_accuracy.py`` (about 10 minutes). Prints the
 figures the README quotes.
 """
 
@@ -33,6 +34,11 @@ def main():
     # the UKF beside the EKF, on the same scans
     for tracker in ("ekf", "ukf"):
         print(report(f"seeds 0-29 prior       default {tracker}", accuracy(range(30), tracker=tracker)), flush=True)
+    # the default on two sets of 60 runs, to see how far the 30-run figures carry
+    for seeds in (range(0, 60), range(60, 120)):
+        for start in ("prior", "measurement"):
+            print(report(f"seeds {seeds.start}-{seeds.stop - 1} {start:<11s} default", accuracy(seeds, start=start)),
+                  flush=True)
 
 
 if __name__ == "__main__":

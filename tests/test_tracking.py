@@ -316,8 +316,8 @@ def test_repaired_covariances_are_counted(monkeypatch):
     import papf.tracking.trackers as trackers_module
 
     class Repairing(FILTERS["ekf"]):  # noqa: D401 - a stand-in that reports a repair
-        def update(self, z, pose, R):
-            nis, _ = super().update(z, pose, R)
+        def update(self, z, pose, R, weight=1.0):
+            nis, _ = super().update(z, pose, R, weight)
             return nis, True
 
     monkeypatch.setattr(trackers_module, "FILTERS", trackers_module.FILTERS | {"ekf": Repairing})  # registries are read-only

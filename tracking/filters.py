@@ -131,17 +131,21 @@ class _ColumnStateFilter:
         if dt != self._dt:
             (self.kf.F, self.kf.Q), self._dt = motion_matrices(self.model, dt), dt
 
-    def _after_update(self):
-        """Repair the covariance; (NIS of the update, whether it was repaired)."""
-        self.kf.P, repaired = repair_covariance(self.kf.P)
+    def _prior(self, weight):
+        """The state before an update that will be weighted (copies), else None."""
+        return (self.kf.x[:, 0].copy(), self.kf.P.copy()) if weight < 1.0 else None
+
+    def _after_update(self, prior=None, weight=1.0):
+        """Repair the covariance and, for a weighted update, replace the updated state by
+        its moment-matched mixture with ``prior`` (:func:`moment_matched`); (NIS of the
+        update, whether the covariance was repaired)."""
+        P, repaired = repair_covariance(self.kf.P)
+        if prior is not None:
+            x, P = moment_matched(prior[0], prior[1], self.kf.x[:, 0], P, weight)
+            self.kf.x = x.reshape(-1, 1)
+        self.kf.P = P
         y = self.kf.y.reshape(2)
         return float(y @ self.kf.SI @ y), repaired
-
-    def blend(self, x0, P0, weight):
-        """Replace the updated state by its moment-matched mixture with the state before
-        the update (x0, P0), the update weighted by ``weight`` (:func:`moment_matched`)."""
-        x, self.kf.P = moment_matched(x0, P0, self.kf.x[:, 0], self.kf.P, weight)
-        self.kf.x = x.reshape(-1, 1)
 
     @property
     def mean(self):
@@ -171,11 +175,14 @@ class EKFFilter(_ColumnStateFilter):
         self._set_motion(dt)
         self.kf.predict()
 
-    def update(self, z, pose, R):
+    def update(self, z, pose, R, weight=1.0):
+        """Update with one detection; with ``weight`` < 1, the probability that it is this
+        track's obstacle, the result is the mixture of updated and not (the PDA update)."""
+        prior = self._prior(weight)
         dim = self.model.dim
         self.kf.update(np.asarray(z, float).reshape(2, 1), _position_jacobian, _position_measurement, R=R,
                        args=(pose, dim), hx_args=(pose,), residual=_wrapped_residual)
-        return self._after_update()
+        return self._after_update(prior, weight)
 
 
 class UKFFilter:
@@ -203,15 +210,16 @@ class UKFFilter:
         self.kf.predict(dt=dt)
         self.kf.P, _ = repair_covariance(self.kf.P)
 
-    def update(self, z, pose, R):
+    def update(self, z, pose, R, weight=1.0):
+        """As :meth:`EKFFilter.update`."""
+        prior = (np.asarray(self.kf.x).reshape(-1).copy(), self.kf.P.copy()) if weight < 1.0 else None
         self.kf.update(np.asarray(z, float).reshape(2), R=R, pose=pose)
         self.kf.P, repaired = repair_covariance(self.kf.P)
+        if prior is not None:
+            self.kf.x, self.kf.P = moment_matched(prior[0], prior[1], np.asarray(self.kf.x).reshape(-1), self.kf.P,
+                                                  weight)
         y = np.asarray(self.kf.y).reshape(2)
         return float(y @ self.kf.SI @ y), repaired
-
-    def blend(self, x0, P0, weight):
-        """As :meth:`EKFFilter.blend`."""
-        self.kf.x, self.kf.P = moment_matched(x0, P0, np.asarray(self.kf.x).reshape(-1), self.kf.P, weight)
 
     @property
     def mean(self):
@@ -242,11 +250,13 @@ class ConvertedKFFilter(_ColumnStateFilter):
         self._set_motion(dt)
         self.kf.predict()
 
-    def update(self, z, pose, R):
+    def update(self, z, pose, R, weight=1.0):
+        """As :meth:`EKFFilter.update`."""
+        prior = self._prior(weight)
         z = np.asarray(z, float).reshape(1, 2)
         point = polar_to_cartesian(z, pose)[0]
         self.kf.update(point.reshape(2, 1), R=converted_covariance(z, R, pose)[0])
-        return self._after_update()
+        return self._after_update(prior, weight)
 
 
 FILTERS = Registry("filter", {"ekf": EKFFilter, "ukf": UKFFilter, "converted-kf": ConvertedKFFilter})

@@ -86,7 +86,7 @@ class KalmanTracker(Tracker):
         the update is nearly the filter's own: on case 2 (5 runs, 19,053 updates) half the
         weights fall short of 1 by less than 2e-5, 99 % by less than 1.3e-3, and 0.14 % by
         more than 0.01.
-        The filter wrapper must offer ``blend(x0, P0, weight)``
+        A filter wrapper's ``update(z, pose, R, weight)`` takes the weight
 
     ``start``, ``confirm`` and ``delete_after`` may likewise be a part: an object with
     ``initial_tracks(scenario, model)`` (an initiator), ``keep(track)`` (a confirmation,
@@ -252,17 +252,13 @@ class KalmanTracker(Tracker):
                     track.edge.miss(means[ti], covs[ti], pose, scan.max_range)
         if not self.in_view_only:
             missed = [ti for ti in missed if in_view[ti]]
-        weights = np.ones(len(pairs))
+        weights = [1.0] * len(pairs)
         if self.soft_update and pairs:
             weights = association_weights(pairs, means, covs, z, scan.R, pose, detection, clutter,
-                                          getattr(self.associator, "gate_probability", 1.0))
+                                          getattr(self.associator, "gate_probability", 1.0)).tolist()
         for (ti, di), weight in zip(pairs, weights):
             track = self._tracks[ti]
-            if weight < 1.0:
-                x0, P0 = (np.array(a, float) for a in track.filter.state_view())
-            nis, repaired = track.filter.update(z[di], pose, scan.R)
-            if weight < 1.0:
-                track.filter.blend(x0, P0, weight)
+            nis, repaired = track.filter.update(z[di], pose, scan.R, weight)
             self.nis.append(nis)
             self.repaired_covariances += int(repaired)
             track.last_update = time
