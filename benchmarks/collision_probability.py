@@ -196,5 +196,30 @@ def main():
               f"{times[label] / steps * 1e6:.0f} us a step){ratio}")
 
 
+    # the row's prior path risk (papf.pipeline.path_risk: eq. (12)'s event along the path, the
+    # danger and the collision radius, three obstacles) on the PAPF's path, beside the line
+    # scan it replaced (every path point on every line: tests/previous_path_risk.py), in turn
+    import papf.pipeline.path_risk as path_risk
+    from previous_path_risk import line_masses_every_point
+
+    path = run_episode(scenario, ProbabilisticAPF(), seed=0).steps[["x", "y"]].to_numpy()
+    block_scan = path_risk._line_masses
+
+    def prior_risk():
+        return [path_risk.path_probability(path, scenario.obstacles, r) for r in (scenario.danger_radius,
+                                                                                 scenario.collision_radius)]
+
+    pair = {}
+    for label, scan in (("block scan", block_scan), ("every point", line_masses_every_point)) * 2:
+        path_risk._line_masses = scan
+        prior_risk()
+        pair.setdefault(label, []).append(best_of(prior_risk))
+        values = prior_risk()
+    path_risk._line_masses = block_scan
+    new, old = min(pair["block scan"]), min(pair["every point"])
+    print(f"{'prior path risk of the papf path':<34s} {new * 1e3:12.2f} ms (the scan it replaced {old * 1e3:.2f} ms, "
+          f"{old / new:.2f}x; R_s and the collision radius, 3 obstacles; values {values[0]:.6f}, {values[1]:.6f})")
+
+
 if __name__ == "__main__":
     main()

@@ -1,8 +1,10 @@
 """Benchmark of the grid runner: runs per second with 1 and 2 worker processes and with
-Dask ``local``, and the runner's peak memory for 2·10³ against 10⁴ runs (it streams
+Dask ``local``; Dask's default worker settings beside those ``--dask local`` uses
+(``papf.experiments.cli.LOCAL_CLUSTER_CONFIG``), on clusters reached by address; and the
+runner's peak memory for 2·10³ against 10⁴ runs (it streams
 shards to disk, so memory must not grow with the number of runs).
 
-Run: ``.venv/bin/python benchmarks/grid_throughput.py`` (takes a few minutes).
+Run: ``.venv/bin/python benchmarks/grid_throughput.py`` (about 12 minutes).
 """
 
 from __future__ import annotations
@@ -11,6 +13,11 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+import dask
+from dask.distributed import LocalCluster
+
+from papf.experiments.cli import LOCAL_CLUSTER_CONFIG
 
 SPEC = """
 replicates = {replicates}
@@ -64,6 +71,20 @@ def machine_ceiling(repeat=3) -> float:
     return two
 
 
+def dask_settings(replicates) -> str:
+    """The settings of --dask local (experiments.cli.LOCAL_CLUSTER_CONFIG) beside Dask's
+    defaults, on the same kind of cluster reached by address (its scheduler in this
+    process), best of two each, in turn."""
+    settings = {}
+    for label, config in (("defaults", {}), ("papf's", LOCAL_CLUSTER_CONFIG)) * 2:
+        with dask.config.set(config), LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                                   dashboard_address=None) as cluster:
+            settings.setdefault(label, []).append(run(replicates, "--dask", cluster.scheduler_address)[0])
+    default, ours = max(settings["defaults"]), max(settings["papf's"])
+    return (f"  Dask by address, the workers' default settings {default:6.0f} runs/s, --dask local's settings "
+            f"{ours:6.0f} runs/s ({ours / default:.2f}x; best of two each, in turn)")
+
+
 def main():
     replicates = 1000  # 10 cells × 1000 = 10⁴ runs
     ceiling = machine_ceiling()
@@ -71,11 +92,12 @@ def main():
     print(f"grid of {10 * replicates:,} short runs (oracle, 40 steps each)")
     one, _ = best(replicates, "--workers", "1")
     two, rss_big = best(replicates, "--workers", "2")
-    dask, _ = best(replicates, "--dask", "local")
+    on_dask, _ = best(replicates, "--dask", "local")
     print(f"  1 worker      {one:8.0f} runs/s")
     print(f"  2 workers     {two:8.0f} runs/s   ({two / one:.2f}x one worker; {two / one / ceiling:.0%} of the machine's ceiling)")
-    print(f"  Dask local    {dask:8.0f} runs/s   ({dask / one:.2f}x one worker; {dask / one / ceiling:.0%} of the ceiling; "
-          f"{dask / two:.2f}x the pool)")
+    print(f"  Dask local    {on_dask:8.0f} runs/s   ({on_dask / one:.2f}x one worker; {on_dask / one / ceiling:.0%} of the "
+          f"ceiling; {on_dask / two:.2f}x the pool)")
+    print(dask_settings(replicates))
     _, rss_small = run(replicates // 5, "--workers", "2")
     print(f"  runner peak memory: {rss_small:.0f} MiB for {2 * replicates:,} runs, {rss_big:.0f} MiB for {10 * replicates:,}")
 

@@ -67,6 +67,15 @@ def _list(args) -> int:
     return 0
 
 
+# ``--dask local``: what a local grid's workers need not do while they run its chunks. A
+# worker's statistical profiler takes the GIL from the running chunk every 10 ms to sample
+# its stack, and every process's event loop wakes every 20 ms to time itself and every
+# 0.5 s to read the system's counters, for a dashboard a local grid does not show
+# (benchmarks/grid_throughput.py measures the cluster with and without these settings).
+LOCAL_CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
+                        "distributed.admin.system-monitor.interval": "5s"}
+
+
 def _executor(args):
     """The executor the options ask for, and a function that shuts it down."""
     if args.dask is not None:
@@ -76,8 +85,11 @@ def _executor(args):
             raise CommandLineError("papf: --dask needs the cluster extra: pip install 'papf[cluster]'") from None
         try:
             if args.dask == "local":
-                cluster = LocalCluster(n_workers=os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                                       dashboard_address=None)
+                import dask
+
+                with dask.config.set(LOCAL_CLUSTER_CONFIG):
+                    cluster = LocalCluster(n_workers=os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                                           dashboard_address=None)
                 client = Client(cluster)
             else:
                 cluster, client = None, Client(args.dask, timeout="5s")

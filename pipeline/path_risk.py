@@ -28,6 +28,8 @@ import numpy as np
 # 20,001 nodes and against Monte Carlo), far inside the 1e-3 asked of it.
 NODES = 1001
 _SPAN_SIGMAS = 8.0
+_BLOCK = 16  # path points per block of the line scan
+_FEW = 16  # chains on a line up to which they are sorted by insertion
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -44,30 +46,55 @@ def _line_masses(px, py, radius, ys, cx, sx):
     out = np.zeros(ys.size)
     lo = np.empty(n)
     hi = np.empty(n)
+    order = np.empty(n, np.int64)
     r2 = radius * radius
+    # the path in blocks of BLOCK consecutive points, each with its y-extent: a line that
+    # meets no disk of a block skips it whole (no point of it would have met the line, so
+    # the chain would have been broken there anyway: the same chords in the same order)
+    blocks = (n + _BLOCK - 1) // _BLOCK
+    block_low = np.empty(blocks)
+    block_high = np.empty(blocks)
+    for j in range(blocks):
+        segment = py[j * _BLOCK:min(n, (j + 1) * _BLOCK)]
+        block_low[j] = segment.min() - radius
+        block_high[j] = segment.max() + radius
     for k in range(ys.size):
         y = ys[k]
         m = 0
         open_chain = False
-        for i in range(n):
-            dy = y - py[i]
-            h2 = r2 - dy * dy
-            if h2 < 0.0:
+        for j in range(blocks):
+            if y < block_low[j] or y > block_high[j]:
                 open_chain = False
                 continue
-            h = math.sqrt(h2)
-            a, b = px[i] - h, px[i] + h
-            if open_chain and a <= hi[m - 1] and b >= lo[m - 1]:
-                lo[m - 1] = min(lo[m - 1], a)
-                hi[m - 1] = max(hi[m - 1], b)
-            else:
-                lo[m] = a
-                hi[m] = b
-                m += 1
-                open_chain = True
+            for i in range(j * _BLOCK, min(n, (j + 1) * _BLOCK)):
+                dy = y - py[i]
+                h2 = r2 - dy * dy
+                if h2 < 0.0:
+                    open_chain = False
+                    continue
+                h = math.sqrt(h2)
+                a, b = px[i] - h, px[i] + h
+                if open_chain and a <= hi[m - 1] and b >= lo[m - 1]:
+                    lo[m - 1] = min(lo[m - 1], a)
+                    hi[m - 1] = max(hi[m - 1], b)
+                else:
+                    lo[m] = a
+                    hi[m] = b
+                    m += 1
+                    open_chain = True
         if m == 0:
             continue
-        order = np.argsort(lo[:m])
+        if m <= _FEW:  # the usual few chains: sorted in place, no array made per line
+            for j in range(m):
+                order[j] = j
+            for j in range(1, m):
+                i, key = j, order[j]
+                while i > 0 and lo[order[i - 1]] > lo[key]:
+                    order[i] = order[i - 1]
+                    i -= 1
+                order[i] = key
+        else:
+            order[:m] = np.argsort(lo[:m])
         mean = cx[k]
         total = 0.0
         reach = -np.inf

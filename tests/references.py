@@ -397,3 +397,27 @@ def bisection_level(values, start, goal):
         mid = (low + high) // 2
         low, high = (low, mid) if path_under(levels[mid]) else (mid + 1, high)
     return float(levels[low])
+
+
+def union_line_masses(px, py, radius, ys, cx, sx):
+    """The line masses of ``papf.pipeline.path_risk._line_masses`` the plain way: on each line
+    y = ys[k], every disk's chord, sorted and merged into a union, and N(cx[k], sx²)'s mass
+    over it (the compiled form skips the blocks of path points that miss a line)."""
+    from scipy.special import ndtr
+
+    out = np.zeros(len(ys))
+    for k, y in enumerate(ys):
+        h2 = radius**2 - (y - py) ** 2
+        hit = h2 >= 0
+        if not hit.any():
+            continue
+        h = np.sqrt(h2[hit])
+        chords = sorted(zip(px[hit] - h, px[hit] + h))
+        total, reach = 0.0, -np.inf
+        for a, b in chords:
+            start = max(a, reach)
+            if b > start:
+                total += ndtr((b - cx[k]) / sx) - ndtr((start - cx[k]) / sx)
+                reach = b
+        out[k] = total
+    return out

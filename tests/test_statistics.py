@@ -146,6 +146,25 @@ def test_the_prior_risk_of_a_path_matches_monte_carlo():
         path_probability(path, get_scenario("crossing").obstacles, 5.0)
 
 
+def test_the_line_scan_that_skips_blocks_of_the_path_gives_the_plain_union():
+    # paths that leave a line's band and come back (zig-zags, loops, a straight run),
+    # longer and shorter than a block, against every chord sorted and merged
+    from papf.pipeline.path_risk import _line_masses
+    from references import union_line_masses
+
+    rng = np.random.default_rng(21)
+    t = np.linspace(0, 1, 700)
+    paths = [np.c_[30 * t, 8 * np.sin(12 * t)], np.c_[6 * np.cos(9 * t), 6 * np.sin(9 * t) + 2 * t],
+             np.cumsum(rng.normal(0, 0.3, (300, 2)), 0), np.c_[30 * t[:40], 30 * t[:40]], np.array([[1.0, 2.0]])]
+    for path in paths:
+        for radius in (0.5, 2.0, 5.0):
+            ys = np.linspace(path[:, 1].min() - radius, path[:, 1].max() + radius, 301)
+            cx = 1.0 + 0.3 * ys
+            got = _line_masses(np.ascontiguousarray(path[:, 0]), np.ascontiguousarray(path[:, 1]), radius, ys, cx, 2.0)
+            want = union_line_masses(path[:, 0], path[:, 1], radius, ys, cx, 2.0)
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-13)
+
+
 @pytest.mark.statistical
 def test_the_exact_rate_of_a_deterministic_cell_matches_2000_drawn_worlds(tmp_path):
     # the first 40 m of case 2 at a sampling period of 0.5 s (80 steps), where the path
