@@ -28,6 +28,11 @@ def wheel(tmp_path_factory) -> Path:
     build = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet", "-w", str(out), str(source)],
                            capture_output=True, text=True)
     assert build.returncode == 0, build.stderr
+    # and cleanly: no warning from the build backend (a deprecated license table, a folder
+    # of data that setuptools takes for an unlisted package); pip's own notes about
+    # package indexes it cannot read on this machine are not the project's
+    backend = [line for line in build.stderr.splitlines() if "Warning" in line and "WARNING: Location" not in line]
+    assert not backend, "\n".join(backend)
     (path,) = out.glob("papf-*.whl")
     return path
 
