@@ -35,6 +35,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/collision_probability.py
 	$(BIN)/python benchmarks/tracker_steps.py
 	$(BIN)/python benchmarks/tracking_accuracy.py
+	$(BIN)/python benchmarks/soft_update.py
 	$(BIN)/python benchmarks/stone_soup_peer.py
 	$(BIN)/python benchmarks/anees_criterion.py
 	$(BIN)/python benchmarks/planner_steps.py

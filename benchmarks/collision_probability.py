@@ -215,10 +215,15 @@ def main():
         prior_risk()
         pair.setdefault(label, []).append(best_of(prior_risk))
         values = prior_risk()
+        # and the whole oracle episode, its row included, with each scan
+        pair.setdefault(label + " episode", []).append(best_of(lambda: run_episode(scenario, ProbabilisticAPF(), seed=0)))
     path_risk._line_masses = block_scan
     new, old = min(pair["block scan"]), min(pair["every point"])
     print(f"{'prior path risk of the papf path':<34s} {new * 1e3:12.2f} ms (the scan it replaced {old * 1e3:.2f} ms, "
           f"{old / new:.2f}x; R_s and the collision radius, 3 obstacles; values {values[0]:.6f}, {values[1]:.6f})")
+    new, old = min(pair["block scan episode"]), min(pair["every point episode"])
+    print(f"{'case-2 episode, oracle, papf':<34s} {new * 1e3:12.1f} ms with the block scan, {old * 1e3:.1f} ms with the "
+          f"scan it replaced ({old / new:.2f}x)")
 
 
 if __name__ == "__main__":

@@ -29,7 +29,6 @@ import numpy as np
 NODES = 1001
 _SPAN_SIGMAS = 8.0
 _BLOCK = 16  # path points per block of the line scan
-_FEW = 16  # chains on a line up to which they are sorted by insertion
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -46,7 +45,6 @@ def _line_masses(px, py, radius, ys, cx, sx):
     out = np.zeros(ys.size)
     lo = np.empty(n)
     hi = np.empty(n)
-    order = np.empty(n, np.int64)
     r2 = radius * radius
     # the path in blocks of BLOCK consecutive points, each with its y-extent: a line that
     # meets no disk of a block skips it whole (no point of it would have met the line, so
@@ -84,17 +82,7 @@ def _line_masses(px, py, radius, ys, cx, sx):
                     open_chain = True
         if m == 0:
             continue
-        if m <= _FEW:  # the usual few chains: sorted in place, no array made per line
-            for j in range(m):
-                order[j] = j
-            for j in range(1, m):
-                i, key = j, order[j]
-                while i > 0 and lo[order[i - 1]] > lo[key]:
-                    order[i] = order[i - 1]
-                    i -= 1
-                order[i] = key
-        else:
-            order[:m] = np.argsort(lo[:m])
+        order = np.argsort(lo[:m])
         mean = cx[k]
         total = 0.0
         reach = -np.inf

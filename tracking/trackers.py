@@ -84,9 +84,9 @@ class KalmanTracker(Tracker):
         edge of coverage that takes a clutter detection on uncertain odds keeps that doubt
         in its covariance, so its obstacle's detections still gate when they come. Elsewhere
         the update is nearly the filter's own: on case 2 (5 runs, 19,053 updates) half the
-        weights fall short of 1 by less than 2e-5, 99 % by less than 1.3e-3, and 0.14 % by
-        more than 0.01.
-        A filter wrapper's ``update(z, pose, R, weight)`` takes the weight
+        weights fall short of 1 by about 2e-5 or less, 99 % by less than 1.2e-3, and 0.14 % by
+        more than 0.01 (``benchmarks/soft_update.py``).
+        A filter wrapper's ``update(z, pose, R, weight)`` takes the weight.
 
     ``start``, ``confirm`` and ``delete_after`` may likewise be a part: an object with
     ``initial_tracks(scenario, model)`` (an initiator), ``keep(track)`` (a confirmation,
