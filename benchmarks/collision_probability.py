@@ -196,6 +196,29 @@ def main():
               f"{times[label] / steps * 1e6:.0f} us a step){ratio}")
 
 
+    # the PAPF episode beside the code path before its step was fused (relative_risk, then
+    # paper_field: tests/references.py two_call_papf) and before the row's step arrays were
+    # stacked per span (step_arrays_per_step), in turn, twice, best of 5 each
+    import papf.pipeline.evaluation as evaluation
+    from references import step_arrays_per_step, two_call_papf
+
+    stacked = evaluation.step_arrays
+    fused = {}
+    for label, planner, arrays in (("fused step", ProbabilisticAPF(), stacked),
+                                   ("two calls", two_call_papf(), stacked),
+                                   ("two calls, per-step arrays", two_call_papf(), step_arrays_per_step)) * 2:
+        evaluation.step_arrays = arrays
+        try:
+            run_episode(scenario, planner, seed=0)
+            fused.setdefault(label, []).append(best_of(lambda: run_episode(scenario, planner, seed=0)))
+        finally:
+            evaluation.step_arrays = stacked
+    now = min(fused["fused step"])
+    print(f"{'case-2 episode, oracle, papf':<34s} {now * 1e3:12.1f} ms; the step in two calls "
+          f"{min(fused['two calls']) * 1e3:.1f} ms ({min(fused['two calls']) / now:.2f}x), and with the per-step "
+          f"arrays too {min(fused['two calls, per-step arrays']) * 1e3:.1f} ms "
+          f"({min(fused['two calls, per-step arrays']) / now:.2f}x: the code path before)")
+
     # the row's prior path risk (papf.pipeline.path_risk: eq. (12)'s event along the path, the
     # danger and the collision radius, three obstacles) on the PAPF's path, beside the line
     # scan it replaced (every path point on every line: tests/previous_path_risk.py), in turn

@@ -111,8 +111,8 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
     collision_r2 = scenario.collision_radius**2
     k = 0
     while True:
-        position = np.array([state.x, state.y])
         pose = np.array([state.x, state.y, state.heading])
+        position = pose[:2]
         scan = None
         if sensor is not None and sensor.scans_at(k):
             scan = sensor.measure(k * dt, pose, truth, sensor_rng)

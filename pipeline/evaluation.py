@@ -102,13 +102,19 @@ def step_arrays(rec, spans=None) -> StepArrays:
     est_cov = np.full((rows, n, 2, 2), np.nan)
     p = np.full((rows, n), np.nan)
     tracks = np.zeros(rows, int)
+    p_any = np.zeros(rows)
     for start, end, estimates, pairs in paired_spans(rec) if spans is None else spans:
         tracks[start:end] = int(np.count_nonzero(estimates.confirmed))
+        # a span's steps hand the planner the same estimates, so their p_i stack
+        block = np.array(rec.p[start:end], float).reshape(end - start, -1)
         for i, j, c in pairs:
             est[start:end, i] = estimates.means[j]
             est_cov[start:end, i] = estimates.covs[j]
-            p[start:end, i] = [rec.p[k][c] for k in range(start, end)]
-    p_any = np.array([union_risk(rec.p[k]) for k in range(rows)], float)
+            p[start:end, i] = block[:, c]
+        keep = np.ones(end - start)  # union_risk of each step: Π(1 − p_i) in the same order
+        for c in range(block.shape[1]):
+            keep *= 1.0 - block[:, c]
+        p_any[start:end] = 1.0 - keep
     return StepArrays(est, est_cov, p, tracks, p_any)
 
 

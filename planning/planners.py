@@ -78,11 +78,8 @@ class ProbabilisticAPF(Planner):
             # eq. (18): F_total = F_att + Σ F_rep,i
             force = potentials.attraction_force(position, goal, self.epsilon) + repulsion.sum(axis=0)
         else:
-            means, covs = np.asarray(means, float), np.asarray(covs, float)
-            p, q = potentials.relative_risk(position, means, covs, self.safety_radius)
-            # eq. (17) + eq. (16) summed, eq. (18), compiled
-            force = np.array(potentials.paper_field(float(position[0]), float(position[1]), float(goal[0]),
-                                                    float(goal[1]), self.epsilon, means, covs, p, q, self.eta_p))
+            # eq. (12), eq. (17) + eq. (16) summed, eq. (18): one compiled call
+            force, p = potentials.paper_step(position, goal, means, covs, self.safety_radius, self.epsilon, self.eta_p)
         return Command(potentials.heading_from_force(force, heading), force, p)
 
 

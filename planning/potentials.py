@@ -11,7 +11,7 @@ import math
 import numba
 import numpy as np
 
-from papf.planning.collision import risk_and_complement, risk_and_gradient
+from papf.planning.collision import _raise_defect, _risk_kernel, risk_and_complement, risk_and_gradient
 
 # The repulsion of eq. (14)–(16) carries 1/(1 − p). Where the danger zone almost surely
 # holds the obstacle, q = 1 − p is floored here: the force then stops growing (it is
@@ -66,6 +66,52 @@ def paper_field(px, py, gx, gy, epsilon, means, covs, p, q, eta_p):
         else:
             fx, fy = fx + rx, fy + ry
     return epsilon * (gx - px) + fx, epsilon * (gy - py) + fy
+
+
+@numba.njit(cache=True)
+def _paper_step_kernel(px, py, gx, gy, epsilon, eta_p, means, covs, radius, p, q):
+    """eq. (12) and its complement (:func:`papf.planning.collision._risk_kernel`) at the
+    relative means μ_i − p, then :func:`paper_field`: the PAPF's whole step in one compiled
+    call. Returns (argument, code, index, F_x, F_y); argument ≥ 0 reports a defect or an
+    uncertified case as ``_risk_kernel`` does."""
+    n = means.shape[0]
+    mu = np.empty((n, 2))
+    for i in range(n):  # means − position, as NumPy subtracts
+        mu[i, 0] = means[i, 0] - px
+        mu[i, 1] = means[i, 1] - py
+    argument, code, index = _risk_kernel(mu, covs, radius, p, q)
+    if argument >= 0:
+        return argument, code, index, 0.0, 0.0
+    fx, fy = paper_field(px, py, gx, gy, epsilon, means, covs, p, q, eta_p)
+    return -1, 0, -1, fx, fy
+
+
+def _step_arrays(means, covs) -> bool:
+    """Whether the estimates can go to the compiled step as they are: C-ordered float
+    arrays of shapes (n, 2) and (n, 2, 2)."""
+    return (type(means) is np.ndarray and type(covs) is np.ndarray and means.dtype == np.float64
+            and covs.dtype == np.float64 and means.ndim == 2 and means.shape[1] == 2
+            and covs.shape == (means.shape[0], 2, 2) and means.flags.c_contiguous and covs.flags.c_contiguous)
+
+
+def paper_step(position, goal, means, covs, radius, epsilon, eta_p):
+    """(F_total, p) of the paper's PAPF at ``position``: eq. (12) (with the complement
+    where p > 1/2), eq. (16) read at δ = 0, eq. (17) and eq. (18), as
+    :func:`relative_risk` followed by :func:`paper_field` (the same bits), in one compiled
+    call when the estimates are C-ordered float arrays; the same ValueErrors."""
+    px, py, gx, gy = float(position[0]), float(position[1]), float(goal[0]), float(goal[1])
+    if not _step_arrays(means, covs):
+        means, covs = np.asarray(means, float), np.asarray(covs, float)
+        if not _step_arrays(means, covs):  # the two calls, which name what is wrong
+            p, q = relative_risk(np.array([px, py]), means, covs, radius)
+            return np.array(paper_field(px, py, gx, gy, epsilon, means, covs, p, q, eta_p)), p
+    n = means.shape[0]
+    p, q = np.empty(n), np.empty(n)
+    argument, code, index, fx, fy = _paper_step_kernel(px, py, gx, gy, float(epsilon), float(eta_p), means, covs,
+                                                       float(radius), p, q)
+    if argument >= 0:
+        _raise_defect(argument, code, index, means - np.array([px, py]), covs, radius)
+    return np.array([fx, fy]), p
 
 
 def exact_repulsion(grad_p, q, eta_p):

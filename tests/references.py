@@ -379,6 +379,48 @@ def numpy_papf():
     return NumpyPAPF()
 
 
+def two_call_papf():
+    """A ProbabilisticAPF on the step before the fused one (today's code path beside
+    ``potentials.paper_step`` in the benchmark): eq. (12) and its complement by
+    ``relative_risk``, then the compiled ``paper_field``: two compiled calls and the Python
+    between them."""
+    from dataclasses import dataclass
+
+    from papf.planning import potentials
+    from papf.planning.planners import Command, ProbabilisticAPF
+
+    @dataclass(frozen=True)
+    class TwoCallPAPF(ProbabilisticAPF):
+        def command(self, position, heading, goal, means, covs, rng):
+            means, covs = np.asarray(means, float), np.asarray(covs, float)
+            p, q = potentials.relative_risk(position, means, covs, self.safety_radius)
+            force = np.array(potentials.paper_field(float(position[0]), float(position[1]), float(goal[0]),
+                                                    float(goal[1]), self.epsilon, means, covs, p, q, self.eta_p))
+            return Command(potentials.heading_from_force(force, heading), force, p)
+
+    return TwoCallPAPF()
+
+
+def step_arrays_per_step(rec, spans=None):
+    """``papf.pipeline.evaluation.step_arrays`` as it was before the p_i of a span were
+    stacked: each step's p_i copied and its union risk taken one step at a time."""
+    from papf.pipeline.evaluation import StepArrays, paired_spans, union_risk
+
+    rows, n = rec.rows, rec.n
+    est = np.full((rows, n, 2), np.nan)
+    est_cov = np.full((rows, n, 2, 2), np.nan)
+    p = np.full((rows, n), np.nan)
+    tracks = np.zeros(rows, int)
+    for start, end, estimates, pairs in paired_spans(rec) if spans is None else spans:
+        tracks[start:end] = int(np.count_nonzero(estimates.confirmed))
+        for i, j, c in pairs:
+            est[start:end, i] = estimates.means[j]
+            est_cov[start:end, i] = estimates.covs[j]
+            p[start:end, i] = [rec.p[k][c] for k in range(start, end)]
+    p_any = np.array([union_risk(rec.p[k]) for k in range(rows)], float)
+    return StepArrays(est, est_cov, p, tracks, p_any)
+
+
 def bisection_level(values, start, goal):
     """The least bound under which the lattice has a path from ``start`` to ``goal`` over
     nodes with ``values`` at most it (the start always passable), as ``planning/route.py``

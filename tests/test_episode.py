@@ -142,3 +142,31 @@ def test_nearest_squared_is_the_least_squared_distance():
     points = rng.normal(size=(7, 2)) * 10
     assert nearest_squared(points, 1.5, -2.0) == np.min(np.sum((points - [1.5, -2.0]) ** 2, axis=1))
     assert nearest_squared(np.empty((0, 2)), 0.0, 0.0) == np.inf
+
+
+def test_the_stacked_step_arrays_are_those_of_one_step_at_a_time():
+    # step_arrays stacks a span's p_i and takes the union risk a column at a time; the
+    # per-step form it replaced (tests/references.py) gives the same bits, on an oracle
+    # episode and on tracked ones whose estimates change and whose track count varies
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from references import step_arrays_per_step
+
+    from papf.pipeline import evaluation
+    from papf.tracking import make_tracker
+
+    episodes = [run_episode(get_scenario("paper-case2"), ProbabilisticAPF(), seed=0),
+                run_episode(get_scenario("paper-case2"), ProbabilisticAPF(), seed=1, tracker=make_tracker("ekf", start="measurement"),
+                            max_steps=200),
+                run_episode(get_scenario("paper-case1"), ClassicAPF(), seed=2, tracker=make_tracker("ukf"),
+                            max_steps=200)]
+    varied = 0
+    for episode in episodes:
+        rec = episode.recording
+        got, want = evaluation.step_arrays(rec, episode.spans), step_arrays_per_step(rec, episode.spans)
+        for name in ("est", "est_cov", "p", "tracks", "p_any"):
+            np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
+        varied += len({len(p) for p in rec.p}) > 1
+    assert varied  # a tracked run handed the planner a changing number of estimates

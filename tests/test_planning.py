@@ -217,12 +217,13 @@ def test_the_compiled_papf_step_gives_the_bits_of_the_numpy_step():
     from pathlib import Path
 
     sys.path.insert(0, str(Path(__file__).parent))
-    from references import numpy_papf_command, random_cases
+    from references import numpy_papf_command, random_cases, two_call_papf
 
     from papf.planning.collision import collision_probability_gradient, risk_and_complement, risk_and_gradient
 
     rng = np.random.default_rng(5)
     planner = ProbabilisticAPF()
+    two_calls = two_call_papf()
     general_cases = high = 0
     for _ in range(300):
         k = int(rng.integers(1, 6))
@@ -249,6 +250,14 @@ def test_the_compiled_papf_step_gives_the_bits_of_the_numpy_step():
         np.testing.assert_array_equal(got.force, want.force)
         np.testing.assert_array_equal(got.probabilities, want.probabilities)
         assert got.heading == want.heading
+        # the fused step (one compiled call) against the two calls it replaced, and on
+        # estimates that are not C-ordered (the two calls' path)
+        two = two_calls.command(position, 0.3, np.array([30.0, 30.0]), means, cov, None)
+        strided = planner.command(position, 0.3, [30.0, 30.0], np.hstack([means, means])[:, :2],
+                                  np.asfortranarray(cov), None)
+        for other in (two, strided):
+            np.testing.assert_array_equal(got.force, other.force)
+            np.testing.assert_array_equal(got.probabilities, other.probabilities)
         eig = np.linalg.eigvalsh(cov)
         general_cases += int(np.sum(eig[:, 1] > 50 * eig[:, 0]))
     assert general_cases > 50 and high > 50  # both branches were met
