@@ -139,6 +139,35 @@ def test_repair_covariance_symmetrises_and_floors():
     assert not repaired and same == pytest.approx(np.eye(2))
 
 
+def test_the_compiled_settling_of_a_2d_update_gives_the_bits_of_repair_and_mixture():
+    # settled_2x2 (one compiled call after an update of a 2-D state) against
+    # repair_covariance followed by moment_matched, on covariances slightly asymmetric or
+    # not, weights below 1 or not; one that needs the eigenvalue floor is left to them
+    from papf.tracking.filters import moment_matched, settled_2x2
+
+    rng = np.random.default_rng(3)
+    for _ in range(500):
+        A = rng.normal(size=(2, 2))
+        P = A @ A.T + 0.01 * np.eye(2)
+        if rng.random() < 0.5:
+            P[0, 1] += rng.normal() * 1e-8  # round-off asymmetry, or beyond it
+        x0, x1 = rng.normal(size=2), rng.normal(size=2)
+        B = rng.normal(size=(2, 2))
+        P0 = B @ B.T + 0.1 * np.eye(2)
+        weight = 1.0 if rng.random() < 0.3 else float(rng.uniform(0.01, 1.0))
+        x, S, asym, ok = settled_2x2(P, x0, P0, x1, weight)
+        want, repaired = repair_covariance(P)
+        if weight < 1.0:
+            want_x, want = moment_matched(x0, P0, x1, want, weight)
+        else:
+            want_x = x1
+        assert ok and asym == repaired
+        np.testing.assert_array_equal(S, want)
+        np.testing.assert_array_equal(x, want_x)
+    _, _, _, ok = settled_2x2(np.array([[1.0, 2.0], [2.0, 1.0]]), np.zeros(2), np.eye(2), np.zeros(2), 0.5)
+    assert not ok
+
+
 def test_constant_velocity_model():
     model = ConstantVelocityModel(q=0.1)
     F = model.F(0.5)

@@ -106,6 +106,27 @@ def moment_matched(x0, P0, x1, P1, weight):
     return x, P
 
 
+@numba.njit(cache=True)
+def settled_2x2(P, x0, P0, x1, weight):
+    """After an update of a 2-D state: the covariance ``P`` symmetrised as
+    :func:`repair_covariance` does when no eigenvalue needs flooring, then, with
+    ``weight`` < 1, the mixture with the state before (:func:`moment_matched`), in one
+    compiled call (the same operations, so the same bits). Returns (x, P, asymmetric, ok);
+    ``ok`` False: P needs the eigenvalue floor, and nothing was done."""
+    a, b, c, d = P[0, 0], P[0, 1], P[1, 0], P[1, 1]
+    off = 0.5 * (b + c)
+    scale = max(abs(a), abs(off), abs(d))
+    asym = abs(b - c) > 1e-9 * scale + 1e-15
+    if not (a > 0 and a * d - off * off > EIGENVALUE_FLOOR * scale * scale):
+        return x1, P, asym, False
+    S = np.empty((2, 2))
+    S[0, 0], S[0, 1], S[1, 0], S[1, 1] = a, off, off, d
+    if weight < 1.0:
+        x, S = moment_matched(x0, P0, x1, S, weight)
+        return x, S, asym, True
+    return x1, S, asym, True
+
+
 def _position_jacobian(x, pose, dim):
     """H = ∂h/∂x for one state column: the range/bearing Jacobian in the position block."""
     return point_range_bearing_jacobian(x[0, 0], x[1, 0], pose, dim)
@@ -132,20 +153,32 @@ class _ColumnStateFilter:
             (self.kf.F, self.kf.Q), self._dt = motion_matrices(self.model, dt), dt
 
     def _prior(self, weight):
-        """The state before an update that will be weighted (copies), else None."""
-        return (self.kf.x[:, 0].copy(), self.kf.P.copy()) if weight < 1.0 else None
+        """The state before an update that will be weighted, else None (the arrays
+        themselves: filterpy's update assigns new ones, it does not write into them)."""
+        return (self.kf.x[:, 0], self.kf.P) if weight < 1.0 else None
 
     def _after_update(self, prior=None, weight=1.0):
         """Repair the covariance and, for a weighted update, replace the updated state by
         its moment-matched mixture with ``prior`` (:func:`moment_matched`); (NIS of the
-        update, whether the covariance was repaired)."""
-        P, repaired = repair_covariance(self.kf.P)
-        if prior is not None:
-            x, P = moment_matched(prior[0], prior[1], self.kf.x[:, 0], P, weight)
-            self.kf.x = x.reshape(-1, 1)
-        self.kf.P = P
+        update, whether the covariance was repaired). A 2-D state whose covariance needs
+        no eigenvalue floor takes both in one compiled call (:func:`settled_2x2`)."""
+        x1, P1 = self.kf.x[:, 0], self.kf.P
+        done = False
+        if P1.shape == (2, 2):
+            x0, P0 = (x1, P1) if prior is None else prior
+            x, P, repaired, done = settled_2x2(P1, x0, P0, x1, weight)
+            if done:
+                if prior is not None:
+                    self.kf.x = x.reshape(2, 1)
+                self.kf.P = P
+        if not done:
+            P, repaired = repair_covariance(P1)
+            if prior is not None:
+                x, P = moment_matched(prior[0], prior[1], x1, P, weight)
+                self.kf.x = x.reshape(-1, 1)
+            self.kf.P = P
         y = self.kf.y.reshape(2)
-        return float(y @ self.kf.SI @ y), repaired
+        return float(y @ self.kf.SI @ y), bool(repaired)
 
     @property
     def mean(self):

@@ -93,12 +93,10 @@ def association_weights(pairs, means, covs, z, R, pose, detection, clutter, gate
     (``detection``: P_d times the chance its obstacle is in view), and L₀ = (1 − P P_G) λ_c,
     the detection being clutter while the obstacle went undetected (P_G the gate
     probability, λ_c = ``clutter``, the clutter density at the detection)."""
-    pairs = np.asarray(pairs, np.int64).reshape(-1, 2)
-    return _pair_weights(np.ascontiguousarray(means, float).reshape(-1, 2),
-                         np.ascontiguousarray(covs, float).reshape(-1, 2, 2), np.ascontiguousarray(z, float).reshape(-1, 2),
-                         np.ascontiguousarray(R, float), np.ascontiguousarray(pose, float),
-                         np.ascontiguousarray(pairs[:, 0]), np.ascontiguousarray(pairs[:, 1]),
-                         np.ascontiguousarray(detection, float), np.ascontiguousarray(clutter, float),
+    tracks = np.array([t for t, _ in pairs], np.int64)
+    detections = np.array([d for _, d in pairs], np.int64)
+    return _pair_weights(_floats(means, (-1, 2)), _floats(covs, (-1, 2, 2)), _floats(z, (-1, 2)), _floats(R, (2, 2)),
+                         _floats(pose), tracks, detections, _floats(detection), _floats(clutter),
                          float(gate_probability))
 
 
@@ -106,9 +104,8 @@ def innovation_distances(means, covs, z, R, pose) -> tuple[np.ndarray, np.ndarra
     """((n, m) squared Mahalanobis distances yᵀS⁻¹y, (n,) ln det S) of n tracks' position
     estimates N(μ, P) ((n, 2), (n, 2, 2)) against m detections (r, b) ((m, 2)) with noise
     R, seen from ``pose``."""
-    return _innovations(np.ascontiguousarray(means, float).reshape(-1, 2), np.ascontiguousarray(covs, float).reshape(-1, 2, 2),
-                        np.ascontiguousarray(z, float).reshape(-1, 2), np.ascontiguousarray(R, float),
-                        np.ascontiguousarray(pose, float))
+    return _innovations(_floats(means, (-1, 2)), _floats(covs, (-1, 2, 2)), _floats(z, (-1, 2)), _floats(R, (2, 2)),
+                        _floats(pose))
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -140,20 +137,24 @@ def view_probabilities(means, covs, pose, max_range: float, field_of_view: float
     """(n,) the probability that each obstacle N(μ, P) lies in the coverage (range
     ``max_range``, ``field_of_view`` centred on the heading), from the normal along the line
     of sight (range) and across it (angle)."""
-    return _view(np.ascontiguousarray(means, float).reshape(-1, 2), np.ascontiguousarray(covs, float).reshape(-1, 2, 2),
-                 np.ascontiguousarray(pose, float), float(max_range), float(field_of_view))
+    return _view(_floats(means, (-1, 2)), _floats(covs, (-1, 2, 2)), _floats(pose), float(max_range),
+                 float(field_of_view))
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _admission(d2, log_det, gate, log_detection, log_clutter):
+def _admission(d2, log_det, gate, detection, clutter):
     n, m = d2.shape
     inside = d2 <= gate
     admissible = inside.copy()
-    if log_detection.shape[0] == n:
+    if detection.shape[0] == n and clutter.shape[0] == m:
+        log_clutter = np.empty(m)
+        for d in range(m):
+            log_clutter[d] = math.log(clutter[d])  # ln 0 = −inf: no clutter, every pair in the gate
         for t in range(n):
+            log_detection = math.log(detection[t])
             for d in range(m):
                 if inside[t, d]:
-                    log_track = log_detection[t] - 0.5 * d2[t, d] - math.log(_TWO_PI) - 0.5 * log_det[t]
+                    log_track = log_detection - 0.5 * d2[t, d] - math.log(_TWO_PI) - 0.5 * log_det[t]
                     admissible[t, d] = log_track >= log_clutter[d]
     return inside, admissible
 
@@ -164,11 +165,18 @@ def admission(d2, log_det, gate: float, detection=None, clutter=None) -> tuple[n
     the clutter density at each detection, when the detection is likelier from the track
     than from clutter: P N(y; 0, S) ≥ λ_c."""
     if detection is None or clutter is None:
-        log_detection = log_clutter = np.empty(0)
+        detection = clutter = _NONE
     else:
-        with np.errstate(divide="ignore"):
-            log_detection, log_clutter = np.log(np.asarray(detection, float)), np.log(np.asarray(clutter, float))
-    return _admission(d2, log_det, float(gate), log_detection, log_clutter)
+        detection, clutter = _floats(detection), _floats(clutter)
+    return _admission(d2, log_det, float(gate), detection, clutter)
+
+
+_NONE = np.empty(0)
+
+
+def _floats(values, shape=(-1,)):
+    """``values`` as a C-ordered float array of ``shape`` (no copy when it already is one)."""
+    return np.ascontiguousarray(values, float).reshape(shape)
 
 
 @numba.njit(cache=True)
@@ -227,6 +235,5 @@ def surely_in_view(means, covs, pose, max_range: float, field_of_view: float, *,
     deviations of its major axis, the margin capped at ``cap`` of the range (the rule by
     which a tracker counts a miss: :meth:`papf.tracking.sensors.Scan.in_view` with these
     margins)."""
-    return _surely_in_view(np.ascontiguousarray(means, float).reshape(-1, 2),
-                           np.ascontiguousarray(covs, float).reshape(-1, 2, 2), np.ascontiguousarray(pose, float),
-                           float(max_range), float(field_of_view), float(sigmas), float(cap))
+    return _surely_in_view(_floats(means, (-1, 2)), _floats(covs, (-1, 2, 2)), _floats(pose), float(max_range),
+                           float(field_of_view), float(sigmas), float(cap))

@@ -208,8 +208,12 @@ class KalmanTracker(Tracker):
     def _scan(self, time, scan):
         z = np.asarray(scan.z, float).reshape(-1, 2)
         valid = np.isfinite(z).all(axis=1) & (z[:, 0] >= MIN_RANGE)
-        self.dropped_measurements += int((~valid).sum())  # NaN/inf, or at zero range (no bearing)
-        z, origin = z[valid], np.asarray(scan.origin)[valid]
+        origin = np.asarray(scan.origin)
+        if not valid.all():
+            self.dropped_measurements += int((~valid).sum())  # NaN/inf, or at zero range (no bearing)
+            z, origin = z[valid], origin[valid]
+        z = np.ascontiguousarray(z)
+        origin = origin.tolist()
         pose = np.asarray(scan.pose, float)
         means, covs, _, _ = self._gather()
         # A track's misses are counted only when its obstacle is surely in view: the predicted
@@ -251,7 +255,8 @@ class KalmanTracker(Tracker):
                         track.edge = MissHistory()
                     track.edge.miss(means[ti], covs[ti], pose, scan.max_range)
         if not self.in_view_only:
-            missed = [ti for ti in missed if in_view[ti]]
+            seen = in_view.tolist()
+            missed = [ti for ti in missed if seen[ti]]
         weights = [1.0] * len(pairs)
         if self.soft_update and pairs:
             weights = association_weights(pairs, means, covs, z, scan.R, pose, detection, clutter,
