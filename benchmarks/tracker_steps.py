@@ -81,6 +81,23 @@ def main():
         hard, soft, ratio, lo, hi = paired(lambda: step_time("ekf", n, soft_update=False), lambda: step_time("ekf", n))
         print(f"  ekf  {n:>3d} obstacles  hard {hard * 1e3:6.2f} ms, soft {soft * 1e3:6.2f} ms per step "
               f"(hard/soft {ratio:.2f}, passes {lo:.2f}-{hi:.2f})")
+    print("the default EKF beside the same step with each update settled in Python (repair_covariance, then "
+          "moment_matched: the path before filters.settled_2x2)")
+    from papf.tracking import filters
+
+    compiled_settle = filters.settled_2x2
+
+    def python_settled():
+        filters.settled_2x2 = lambda P, x0, P0, x1, weight: (x1, P, False, False)  # "not done": the Python path
+        try:
+            return step_time("ekf", n)
+        finally:
+            filters.settled_2x2 = compiled_settle
+
+    for n in (3, 30):
+        before, default, ratio, lo, hi = paired(python_settled, lambda: step_time("ekf", n))
+        print(f"  ekf  {n:>3d} obstacles  Python settling {before * 1e3:6.2f} ms, compiled {default * 1e3:6.2f} ms "
+              f"per step ({ratio:.2f} times faster, passes {lo:.2f}-{hi:.2f})")
     print("the default EKF beside the code path before the compiled gating (association geometry, view probability "
           "and admission in NumPy: tests/references.py numpy_code_path)")
     for name in ("ekf", "ukf"):

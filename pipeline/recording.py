@@ -30,7 +30,9 @@ class Recording:
 
     def record(self, k, t, state, cmd, p, estimates, truth, scan) -> None:
         self.t[k] = t
-        self.xy[k] = state.x, state.y
+        xy = self.xy
+        xy[k, 0] = state.x
+        xy[k, 1] = state.y
         self.heading[k] = state.heading
         if cmd is not None:
             self.command[k] = cmd.heading
