@@ -4,7 +4,7 @@ obstacles (1 m/s, σ_v = 0.14 m/s, with a position–velocity cross-covariance),
 constant-velocity tracker gives them. papf-guided's step is amortised over its replanning
 (the same estimates every call: a route every ``replan_period`` calls).
 
-Then papf-guided's route (planning/route.py) alone, on a 60 m × 60 m area: 3 and 30
+Then the PAPF's fused step beside the two calls it replaced, and papf-guided's route (planning/route.py) alone, on a 60 m × 60 m area: 3 and 30
 static obstacles with the paper's priors and a route within δ; the same with the broad
 priors of the step benchmark (σ_major 2 m), where the vehicle starts among them and no route
 meets δ (the least-risk route: the whole lattice's risk and the bottleneck search, the slow
@@ -29,14 +29,14 @@ from papf.planning.registry import PLANNERS, make_planner
 from papf.planning.route import plan_route
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from references import bisection_level  # noqa: E402
+from references import bisection_level, two_call_papf  # noqa: E402
 
 
-def step_time(name, n, calls=400):
+def step_time(name, n, calls=400, planner=None):
     rng = np.random.default_rng(n)
     means = rng.uniform(0, 30, (n, 2))
     covs = np.tile(np.array([[3.6, 1.2], [1.2, 2.4]]), (n, 1, 1))
-    planner = make_planner(name)
+    planner = make_planner(name) if planner is None else planner
     position, goal = np.array([15.0, 12.0]), np.array([30.0, 30.0])
     extra = {}
     if getattr(planner, "uses_velocity", False):
@@ -66,6 +66,15 @@ def main():
     print("planner step, one core")
     for name in PLANNERS:
         print(f"  {name:<14s}" + "".join(f"{n:>4d} obstacles {step_time(name, n) * 1e6:9.1f} us   " for n in (3, 30)))
+    print("papf's step in one compiled call (potentials.paper_step) beside the two calls it replaced "
+          "(relative_risk, then paper_field: tests/references.py two_call_papf), in turn, 5 passes each")
+    for n in (3, 30):
+        fused, two = [], []
+        for _ in range(5):
+            fused.append(step_time("papf", n))
+            two.append(step_time("papf", n, planner=two_call_papf()))
+        print(f"  {n:>3d} obstacles  one call {min(fused) * 1e6:7.1f} us, two calls {min(two) * 1e6:7.1f} us "
+              f"({min(two) / min(fused):.2f}x; best of 5)")
     print("papf-guided: one route, δ = 0.05, 0.5 m lattice (the median of 5)")
     paper_prior = np.array([[1.0, 0.2], [0.2, 0.8]])
     broad = np.array([[3.6, 1.2], [1.2, 2.4]])
