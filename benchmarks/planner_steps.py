@@ -4,13 +4,12 @@ obstacles (1 m/s, σ_v = 0.14 m/s, with a position–velocity cross-covariance),
 constant-velocity tracker gives them. papf-guided's step is amortised over its replanning
 (the same estimates every call: a route every ``replan_period`` calls).
 
-Then the PAPF's fused step beside the two calls it replaced, and papf-guided's route (planning/route.py) alone, on a 60 m × 60 m area: 3 and 30
-static obstacles with the paper's priors and a route within δ; the same with the broad
-priors of the step benchmark (σ_major 2 m), where the vehicle starts among them and no route
-meets δ (the least-risk route: the whole lattice's risk and the bottleneck search, the slow
-case), beside the same route with the bisection over the nodes' risks that the bottleneck
-search replaced (``bisection_level``, timed in turn in the same process); and case 2's
-priors.
+Then the PAPF's fused step beside the two calls it replaced, and papf-guided's route
+(planning/route.py) alone, on a 60 m × 60 m area: 3 and 30 static obstacles with the
+paper's priors and a route within δ; the same with the broad priors of the step benchmark
+(σ_major 2 m), where the vehicle starts among them and no route meets δ (the least-risk
+route, the slow case before the bounds-first search); and case 2's priors. Each beside the
+code path before (``route.BOUNDS_FIRST = False``), in turn in the same process.
 
 Run: ``make bench`` (or ``.venv/bin/python benchmarks/planner_steps.py``).
 """
@@ -29,7 +28,7 @@ from papf.planning.registry import PLANNERS, make_planner
 from papf.planning.route import plan_route
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from references import bisection_level, two_call_papf  # noqa: E402
+from references import two_call_papf  # noqa: E402
 
 
 def step_time(name, n, calls=400, planner=None):
@@ -75,34 +74,33 @@ def main():
             two.append(step_time("papf", n, planner=two_call_papf()))
         print(f"  {n:>3d} obstacles  one call {min(fused) * 1e6:7.1f} us, two calls {min(two) * 1e6:7.1f} us "
               f"({min(two) / min(fused):.2f}x; best of 5)")
-    print("papf-guided: one route, δ = 0.05, 0.5 m lattice (the median of 5)")
+    print("papf-guided: one route, δ = 0.05, 0.5 m lattice (the median of 5), beside the code path before "
+          "(route.BOUNDS_FIRST = False: eq. (12) at every node the search visits, the least-risk route over the "
+          "whole lattice's risk), in turn")
     paper_prior = np.array([[1.0, 0.2], [0.2, 0.8]])
     broad = np.array([[3.6, 1.2], [1.2, 2.4]])
+    case2 = get_scenario("paper-case2")
+    rows = []
     for label, cov, start in (("paper's priors, 60 m x 60 m", paper_prior, (0.0, 0.0)),
                               ("broad priors, vehicle among them", broad, (15.0, 12.0))):
         for n in (3, 30):
             rng = np.random.default_rng(n)
             means = rng.uniform(2, 58, (n, 2)) if start == (0.0, 0.0) else rng.uniform(0, 30, (n, 2))
             goal = (60.0, 60.0) if start == (0.0, 0.0) else (30.0, 30.0)
-            seconds, route = route_time(start, goal, means, np.tile(cov, (n, 1, 1)))
-            beside = ""
-            if not route.feasible:  # the least-risk route: its bound by the bisection, in turn
-                searched = route_module.bottleneck_level
-                route_module.bottleneck_level = bisection_level
-                try:
-                    before, previous = route_time(start, goal, means, np.tile(cov, (n, 1, 1)))
-                finally:
-                    route_module.bottleneck_level = searched
-                assert previous.bound == route.bound and np.array_equal(previous.points, route.points)
-                beside = f"; with the bisection it replaced {before * 1e3:.1f} ms ({before / seconds:.1f}x), the same route"
-            print(f"  {label:<34s} {n:>3d} obstacles {seconds * 1e3:8.1f} ms  (within δ: {route.feasible}, "
-                  f"lattice {route.resolution:.2f} m, length {route.length:.1f} m){beside}")
-    case2 = get_scenario("paper-case2")
-    seconds, route = route_time(case2.start, case2.goal, np.array([o.mean for o in case2.obstacles]),
-                                np.array([o.cov for o in case2.obstacles]))
-    print(f"  {'case 2 priors':<34s} {3:>3d} obstacles {seconds * 1e3:8.1f} ms  (within δ: {route.feasible}, "
-          f"length {route.length:.1f} m)")
-
+            rows.append((label, start, goal, means, np.tile(cov, (n, 1, 1))))
+    rows.append(("case 2 priors", case2.start, case2.goal, np.array([o.mean for o in case2.obstacles]),
+                 np.array([o.cov for o in case2.obstacles])))
+    for label, start, goal, means, covs in rows:
+        seconds, route = route_time(start, goal, means, covs)
+        route_module.BOUNDS_FIRST = False
+        try:
+            before, previous = route_time(start, goal, means, covs)
+        finally:
+            route_module.BOUNDS_FIRST = True
+        assert previous.bound == route.bound and np.array_equal(previous.points, route.points)
+        print(f"  {label:<34s} {len(means):>3d} obstacles {seconds * 1e3:8.1f} ms  (within δ: {route.feasible}, "
+              f"lattice {route.resolution:.2f} m, length {route.length:.1f} m); the code path before "
+              f"{before * 1e3:.1f} ms ({before / seconds:.1f}x), the same route")
 
 if __name__ == "__main__":
     main()

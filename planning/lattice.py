@@ -17,7 +17,7 @@ import math
 import numba
 import numpy as np
 
-from papf.planning.point_risk import node_risk
+from papf.planning.point_risk import node_bound, node_risk
 
 MOVES = np.array([(dx, dy) for dx in range(-2, 3) for dy in range(-2, 3)
                    if max(abs(dx), abs(dy)) == 1 or abs(dx * dy) == 2], np.int64)  # 16: 8 neighbours, 8 knight's moves
@@ -60,18 +60,39 @@ def _pop(heap_f, heap_n, size):
 
 
 @numba.njit(cache=True)
+def _upper(i, j, lazy):
+    """Node (i, j)'s upper bound on its point risk (:func:`node_bound`), computed once and
+    kept in ``lazy``'s ``upper`` (NaN: not yet)."""
+    xs, ys, means, covs, radius, reach = lazy[0], lazy[1], lazy[2], lazy[3], lazy[4], lazy[5]
+    upper = lazy[12]
+    u = upper[i, j]
+    if u != u:
+        u = node_bound(xs[i], ys[j], means, covs, radius, reach)
+        upper[i, j] = u
+    return u
+
+
+@numba.njit(cache=True)
 def _free(state, i, j, lazy, flags):
     """Whether node (i, j) is free: ``state`` 1 free, 0 blocked, −1 not yet known, which
     ``lazy`` decides (its point risk against the bound: the start bound within the escape
-    distance of the start, in nodes) and records in ``state``."""
+    distance of the start, in nodes) and records in ``state``. With ``bounds_first``, a node
+    whose upper bound (:func:`papf.planning.point_risk.node_bound`) is within the bound is
+    free without eq. (12); otherwise its risk is computed once (kept in ``risk``)."""
     known = state[i, j]
     if known >= 0:
         return known == 1
-    xs, ys, means, covs, radius, reach, bound, start_bound, si, sj, escape2, risk = lazy
-    r = node_risk(xs[i], ys[j], means, covs, radius, reach, flags)
-    risk[i, j] = r
+    xs, ys, means, covs, radius, reach, bound, start_bound, si, sj, escape2, risk, upper, bounds_first = lazy
     near = (i - si) * (i - si) + (j - sj) * (j - sj) <= escape2
-    free = r <= (start_bound if near else bound)
+    limit = start_bound if near else bound
+    r = risk[i, j]
+    if r != r:  # not yet computed
+        if bounds_first and _upper(i, j, lazy) <= limit:
+            state[i, j] = 1
+            return True
+        r = node_risk(xs[i], ys[j], means, covs, radius, reach, flags, bounds_first)
+        risk[i, j] = r
+    free = r <= limit
     state[i, j] = 1 if free else 0
     return free
 
@@ -158,6 +179,81 @@ def _bottleneck(values, si, sj, gi, gj):
     return np.inf
 
 
+@numba.njit(cache=True)
+def _lazy_bottleneck(gi, gj, here, lazy, flags):
+    """:func:`_bottleneck` over the point risks of ``lazy`` (its start, escape distance and
+    risk cache; a node near the start no riskier than the start passable under any bound),
+    evaluated only where the node's upper bound exceeds the level it would be reached at
+    (a node whose bound is at most that level is reached at that level, whatever its
+    risk). NaN when a risk could not be certified (``flags[0]``)."""
+    xs, ys, means, covs, radius, reach, _, _, si, sj, escape2, risk, _, _ = lazy
+    nx, ny = risk.shape
+    n = nx * ny
+    # A lower bound on the result, below which no node's risk matters (a level below it
+    # is as good as it): every path leaves the start's escape disk through the ring of the
+    # three nodes beyond it (a move spans less than three), so the result is at least the
+    # least risk on that ring when the goal lies beyond it, and at least the goal's risk.
+    least = -np.inf
+    outer = (math.sqrt(escape2) + 3.0) ** 2
+    if (gi - si) ** 2 + (gj - sj) ** 2 > outer:
+        ring = np.inf
+        span = int(math.sqrt(outer)) + 1
+        for a in range(max(0, si - span), min(nx, si + span + 1)):
+            for b in range(max(0, sj - span), min(ny, sj + span + 1)):
+                q = (a - si) * (a - si) + (b - sj) * (b - sj)
+                if escape2 < q <= outer:
+                    r = risk[a, b]
+                    if r != r:
+                        r = node_risk(xs[a], ys[b], means, covs, radius, reach, flags, True)
+                        risk[a, b] = r
+                    ring = min(ring, r)
+        r = risk[gi, gj]
+        if r != r:
+            r = node_risk(xs[gi], ys[gj], means, covs, radius, reach, flags, True)
+            risk[gi, gj] = r
+        least = max(ring, r)
+        if flags[0]:
+            return np.nan
+    level = np.full(n, np.inf)
+    done = np.zeros(n, np.bool_)
+    heap_f, heap_n = np.empty(16 * n + 1), np.empty(16 * n + 1, np.int64)
+    start, goal = si * ny + sj, gi * ny + gj
+    level[start] = -np.inf
+    size = _push(heap_f, heap_n, 0, -np.inf, start)
+    while size > 0:
+        node, size = _pop(heap_f, heap_n, size)
+        if done[node]:
+            continue
+        done[node] = True
+        if node == goal:
+            return level[goal]
+        i, j = node // ny, node % ny
+        reached = max(level[node], least)
+        for m in range(MOVES.shape[0]):
+            a, b = i + MOVES[m, 0], j + MOVES[m, 1]
+            if not (0 <= a < nx and 0 <= b < ny):
+                continue
+            other = a * ny + b
+            if done[other]:
+                continue
+            near = (a - si) * (a - si) + (b - sj) * (b - sj) <= escape2
+            r = risk[a, b]
+            c = reached
+            if r != r:
+                u = _upper(a, b, lazy)
+                if not ((near and u <= here) or u <= reached):
+                    r = node_risk(xs[a], ys[b], means, covs, radius, reach, flags, True)
+                    if flags[0]:
+                        return np.nan
+                    risk[a, b] = r
+            if r == r and not (near and r <= here):
+                c = max(reached, r)
+            if c < level[other]:
+                level[other] = c
+                size = _push(heap_f, heap_n, size, c, other)
+    return np.inf
+
+
 def bottleneck_level(values, start: tuple[int, int], goal: tuple[int, int]) -> float:
     """The least bound L under which the lattice has a path from ``start`` to ``goal`` over
     nodes with ``values`` ≤ L ((nx, ny) floats; the start always passable; −inf marks a node
@@ -167,7 +263,7 @@ def bottleneck_level(values, start: tuple[int, int], goal: tuple[int, int]) -> f
 
 
 _NO_LAZY = (np.zeros(1), np.zeros(1), np.zeros((0, 2)), np.zeros((0, 2, 2)), 0.0, np.zeros(0), 0.0, 0.0, 0, 0, 0,
-            np.zeros((1, 1)))
+            np.zeros((1, 1)), np.zeros((1, 1)), False)
 
 
 def _state(free):

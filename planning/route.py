@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from papf.planning.collision import collision_probability
-from papf.planning.lattice import _NO_LAZY, _astar, _pull, bottleneck_level, lattice_path
+from papf.planning.lattice import _NO_LAZY, _astar, _lazy_bottleneck, _pull, bottleneck_level, lattice_path
 from papf.planning.point_risk import node_risk
 
 # A lattice over this square [m] at the resolution may hold at most max_nodes nodes: the
@@ -45,6 +45,11 @@ from papf.planning.point_risk import node_risk
 REFERENCE_SIDE = 60.0
 MAX_NODES = 250_000
 CLEARANCE = 2.0  # [m] beyond R_s and the estimates' reach, so a route can pass round the outermost
+# Decide nodes by the upper bound of point_risk.node_bound first, and search the least-risk
+# route lazily (False: eq. (12) at every node the search visits, and the least-risk route
+# over the whole lattice's risk; the same routes, the code path before, kept for the
+# benchmark and the test that compares them).
+BOUNDS_FIRST = True
 
 
 @dataclass(frozen=True, eq=False)
@@ -131,20 +136,41 @@ def plan_route(start, goal, means, covs, safety_radius: float, risk_bound: float
     g = (int(round((goal[0] - lo[0]) / h)), int(round((goal[1] - lo[1]) / h)))
     radius = float(safety_radius)
     flags = np.zeros(1, np.bool_)
-    here = node_risk(xs[s[0]], ys[s[1]], means, covs, radius, reach, flags)
+    here = node_risk(xs[s[0]], ys[s[1]], means, covs, radius, reach, flags, bool(BOUNDS_FIRST))
     escape2 = int((radius / h) ** 2)
 
-    # the search evaluates the risk of the nodes it visits only (state −1: not yet known)
+    # the search evaluates the risk of the nodes it visits only (state −1: not yet known),
+    # and of those only where their upper bound exceeds the bound searched under
     bound = float(risk_bound)
-    state = np.full((nx, ny), -1, np.int8)
-    state[s] = 1  # the vehicle is where it is
+    bounds_first = bool(BOUNDS_FIRST)
     risk = np.full((nx, ny), np.nan)
-    lazy = (xs, ys, means, covs, radius, reach, bound, max(bound, here), s[0], s[1], escape2, risk)
-    path = _astar(state, h, *s, *g, lazy, flags)
+    risk[s] = here
+    upper = np.full((nx, ny), np.nan)  # the nodes' upper bounds, once computed
+
+    def search(level):
+        state = np.full((nx, ny), -1, np.int8)
+        state[s] = 1  # the vehicle is where it is
+        lazy = (xs, ys, means, covs, radius, reach, level, max(level, here), s[0], s[1], escape2, risk, upper,
+                bounds_first)
+        return _astar(state, h, *s, *g, lazy, flags), state, lazy
+
+    path, state, lazy = search(bound)
+    feasible = len(path) > 0
+    if not flags[0] and not feasible and bounds_first:
+        # the least-risk route: its bound by the bottleneck search over the same lazy risks,
+        # then the route under it
+        least = _lazy_bottleneck(*g, here, lazy, flags)
+        if not flags[0]:
+            bound = float(least)
+            path, state, lazy = search(bound)
     if not flags[0] and len(path):
-        feasible = True
         pulled = _route_points(path, xs, ys, start, goal, state, h, lazy, flags)
+        if bounds_first:  # the risks of the route's nodes that their bound decided
+            for i, j in path[1:]:
+                if risk[i, j] != risk[i, j]:
+                    risk[i, j] = node_risk(xs[i], ys[j], means, covs, radius, reach, flags, True)
     if flags[0] or not len(path):
+        bound = float(risk_bound)
         # the whole lattice: eq. (12) by collision_probability (where the ray rule did not
         # certify a node), or for the least bound under which a route exists
         risk = risk_grid(xs, ys, means, covs, radius, floor) if len(means) else np.zeros((nx, ny))

@@ -137,6 +137,77 @@ def test_the_lazy_search_finds_what_the_whole_lattice_gives(seed):
         assert route.length <= route.resolution * np.hypot(steps[:, 0], steps[:, 1]).sum() + 1e-9
 
 
+def test_the_node_bound_bounds_the_point_risk_and_is_tight_where_it_matters():
+    # node_bound (one error function per obstacle: the half-plane beyond the disk's
+    # tangent) is never below node_risk, and within three times it where p_any is between
+    # 1e-6 and 0.5, so it settles most free nodes without eq. (12)
+    import math
+
+    from papf.planning.point_risk import node_bound, node_risk
+    from papf.planning.route import sigma_major
+
+    rng = np.random.default_rng(11)
+    flags = np.zeros(1, np.bool_)
+    ratios = []
+    for _ in range(40):
+        n = int(rng.integers(1, 12))
+        means = rng.uniform(0, 30, (n, 2))
+        a = rng.normal(size=(n, 2, 2)) * rng.uniform(0.2, 2.0)
+        covs = a @ np.swapaxes(a, 1, 2) + 0.02 * np.eye(2)
+        reach = sigma_major(covs) * math.sqrt(2.0 * math.log(1.0 / 5e-5))
+        for x, y in rng.uniform(-5, 35, (50, 2)):
+            flags[0] = False
+            p = node_risk(x, y, means, covs, 5.0, reach, flags)
+            if flags[0]:  # not certified by the ray rule: the route takes the whole lattice's risk
+                continue
+            u = node_bound(x, y, means, covs, 5.0, reach)
+            assert u >= p
+            if 1e-6 < p < 0.5:
+                ratios.append(u / p)
+    assert len(ratios) > 200
+    assert np.median(ratios) < 3.0
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_bounds_first_and_the_lazy_least_risk_route_give_the_routes_of_the_whole_lattice(seed, monkeypatch):
+    # the search that settles nodes by their bound first, and the least-risk route by the
+    # lazy bottleneck search (with the ring's lower bound), against eq. (12) at every
+    # visited node and the least-risk route over the whole lattice's risk (BOUNDS_FIRST =
+    # False, the code path before, where a case the ray rule does not certify sent the
+    # whole lattice to collision_probability): the same bound, points, risk and flag, in
+    # worlds where the vehicle starts among broad beliefs (no route within δ) and where it
+    # does not, and among sharp or elongated ones
+    from papf.planning import route as route_module
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(3, 25))
+    means = rng.uniform(0, 30, (n, 2))
+    if seed % 2:  # broad beliefs
+        a = rng.normal(size=(n, 2, 2)) * rng.uniform(0.5, 1.6)
+        covs = a @ np.swapaxes(a, 1, 2) + 0.1 * np.eye(2)
+    else:  # sharp or elongated ones (condition numbers to 10³), which the ray rule does not all certify
+        angle = rng.uniform(0, np.pi, n)
+        c, s = np.cos(angle), np.sin(angle)
+        turn = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+        major = rng.uniform(0.05, 1.5)
+        covs = turn @ np.diag([major**2, major**2 / 10 ** rng.uniform(0, 3)]) @ np.swapaxes(turn, 1, 2)
+    cases = [(means[0] + rng.normal(size=2), rng.uniform(0, 30, 2)),  # among them
+             (rng.uniform(0, 30, 2), means[1] + rng.normal(size=2) * 0.5),  # a goal in a danger zone
+             (np.array([-10.0, -10.0]), np.array([40.0, 40.0])),  # across
+             (means[0], means[0] + np.array([3.0, 1.0]))]  # the goal inside the start's ring
+    infeasible = 0
+    for start, goal in cases:
+        for delta in (0.01, 0.05, 0.3):
+            new = plan_route(start, goal, means, covs, 5.0, delta)
+            monkeypatch.setattr(route_module, "BOUNDS_FIRST", False)
+            old = plan_route(start, goal, means, covs, 5.0, delta)
+            monkeypatch.setattr(route_module, "BOUNDS_FIRST", True)
+            assert (new.bound, new.risk, new.feasible, new.length) == (old.bound, old.risk, old.feasible, old.length)
+            np.testing.assert_array_equal(new.points, old.points)
+            infeasible += not new.feasible
+    assert infeasible >= 2  # the least-risk route was met
+
+
 def test_bad_route_parameters_are_value_errors_naming_them():
     for kwargs, message in [(dict(risk_bound=0.0), "risk_bound"), (dict(risk_bound=1.0), "risk_bound"),
                             (dict(look_ahead=0.0), "look_ahead"), (dict(resolution=0.0), "resolution"),
