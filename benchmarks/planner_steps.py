@@ -8,7 +8,9 @@ Then the PAPF's fused step beside the two calls it replaced, and papf-guided's r
 (planning/route.py) alone, on a 60 m × 60 m area: 3 and 30 static obstacles with the
 paper's priors and a route within δ; the same with the broad priors of the step benchmark
 (σ_major 2 m), where the vehicle starts among them and no route meets δ (the least-risk
-route, the slow case before the bounds-first search); and case 2's priors. Each beside the
+route, the slow case before the bounds-first search); case 2's priors; and sharp, elongated
+and very broad estimates scattered over the square (the vehicle among the elongated and
+broad ones). Each beside the
 code path before (``route.BOUNDS_FIRST = False``), in turn in the same process.
 
 Run: ``make bench`` (or ``.venv/bin/python benchmarks/planner_steps.py``).
@@ -90,6 +92,20 @@ def main():
             rows.append((label, start, goal, means, np.tile(cov, (n, 1, 1))))
     rows.append(("case 2 priors", case2.start, case2.goal, np.array([o.mean for o in case2.obstacles]),
                  np.array([o.cov for o in case2.obstacles])))
+    # the rest of the domain a user meets: a tracker's sharp estimates, elongated ones (which
+    # the ray rule does not certify: the general method), and very broad ones
+    for label, major, condition in (("sharp (sigma 0.2 m, condition 4)", 0.2, 4.0),
+                                    ("elongated (sigma 1 m, condition 400)", 1.0, 400.0),
+                                    ("very broad (sigma 4 m, condition 2)", 4.0, 2.0)):
+        for n in (3, 30):
+            rng = np.random.default_rng(n + 7)
+            means = rng.uniform(0, 60, (n, 2))
+            angle = rng.uniform(0, np.pi, n)
+            c, s = np.cos(angle), np.sin(angle)
+            turn = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+            covs = turn @ np.diag([major**2, major**2 / condition]) @ np.swapaxes(turn, 1, 2)
+            start = (0.0, 0.0) if major < 1.0 else tuple(means[0] + 0.5)
+            rows.append((label, start, (60.0, 60.0), means, covs))
     for label, start, goal, means, covs in rows:
         seconds, route = route_time(start, goal, means, covs)
         route_module.BOUNDS_FIRST = False
@@ -98,7 +114,7 @@ def main():
         finally:
             route_module.BOUNDS_FIRST = True
         assert previous.bound == route.bound and np.array_equal(previous.points, route.points)
-        print(f"  {label:<34s} {len(means):>3d} obstacles {seconds * 1e3:8.1f} ms  (within δ: {route.feasible}, "
+        print(f"  {label:<38s} {len(means):>3d} obstacles {seconds * 1e3:8.1f} ms  (within δ: {route.feasible}, "
               f"lattice {route.resolution:.2f} m, length {route.length:.1f} m); the code path before "
               f"{before * 1e3:.1f} ms ({before / seconds:.1f}x), the same route")
 
