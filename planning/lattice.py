@@ -146,46 +146,15 @@ def _astar(state, h, si, sj, gi, gj, lazy, flags):
 
 
 @numba.njit(cache=True)
-def _bottleneck(values, si, sj, gi, gj):
-    """The least L such that a path from (si, sj) to (gi, gj) exists over nodes whose value
-    is at most L (the start's own value not counted): the minimax ("bottleneck") path
-    value, by Dijkstra's method with max in place of the sum; +inf when none exists."""
-    nx, ny = values.shape
-    n = nx * ny
-    level = np.full(n, np.inf)
-    done = np.zeros(n, np.bool_)
-    heap_f, heap_n = np.empty(16 * n + 1), np.empty(16 * n + 1, np.int64)
-    start, goal = si * ny + sj, gi * ny + gj
-    level[start] = -np.inf
-    size = _push(heap_f, heap_n, 0, -np.inf, start)
-    while size > 0:
-        node, size = _pop(heap_f, heap_n, size)
-        if done[node]:
-            continue
-        done[node] = True
-        if node == goal:
-            return level[goal]
-        i, j = node // ny, node % ny
-        for m in range(MOVES.shape[0]):
-            a, b = i + MOVES[m, 0], j + MOVES[m, 1]
-            if 0 <= a < nx and 0 <= b < ny:
-                other = a * ny + b
-                if done[other]:
-                    continue
-                c = max(level[node], values[a, b])
-                if c < level[other]:
-                    level[other] = c
-                    size = _push(heap_f, heap_n, size, c, other)
-    return np.inf
-
-
-@numba.njit(cache=True)
 def _lazy_bottleneck(gi, gj, here, lazy, flags):
-    """:func:`_bottleneck` over the point risks of ``lazy`` (its start, escape distance and
-    risk cache; a node near the start no riskier than the start passable under any bound),
-    evaluated only where the node's upper bound exceeds the level it would be reached at
-    (a node whose bound is at most that level is reached at that level, whatever its
-    risk). NaN when a risk could not be certified (``flags[0]``)."""
+    """The least L such that a path from ``lazy``'s start to (gi, gj) exists over nodes
+    whose point risk is at most L (the start's own not counted; a node near the start no
+    riskier than ``here``, the start's, passable under any bound): the minimax
+    ("bottleneck") path value, by Dijkstra's method with max in place of the sum; +inf
+    when none exists. A risk not yet in ``lazy``'s cache is computed only where the node's
+    upper bound exceeds the level it would be reached at (a node whose bound is at most
+    that level is reached at that level, whatever its risk). NaN when a risk could not be
+    certified (``flags[0]``)."""
     xs, ys, means, covs, radius, reach, _, _, si, sj, escape2, risk, _, _ = lazy
     nx, ny = risk.shape
     n = nx * ny
@@ -257,9 +226,14 @@ def _lazy_bottleneck(gi, gj, here, lazy, flags):
 def bottleneck_level(values, start: tuple[int, int], goal: tuple[int, int]) -> float:
     """The least bound L under which the lattice has a path from ``start`` to ``goal`` over
     nodes with ``values`` ≤ L ((nx, ny) floats; the start always passable; −inf marks a node
-    passable under any bound), on the 16-connected lattice of :func:`lattice_path`."""
+    passable under any bound), on the 16-connected lattice of :func:`lattice_path`
+    (:func:`_lazy_bottleneck` with every value known)."""
     (si, sj), (gi, gj) = (int(v) for v in start), (int(v) for v in goal)
-    return float(_bottleneck(np.ascontiguousarray(values, float), si, sj, gi, gj))
+    values = np.array(values, float)
+    nx, ny = values.shape
+    known = (np.zeros(nx), np.zeros(ny), np.zeros((0, 2)), np.zeros((0, 2, 2)), 0.0, np.zeros(0), 0.0, 0.0, si, sj, 0,
+             values, np.zeros((1, 1)), False)
+    return float(_lazy_bottleneck(gi, gj, -np.inf, known, np.zeros(1, np.bool_)))
 
 
 _NO_LAZY = (np.zeros(1), np.zeros(1), np.zeros((0, 2)), np.zeros((0, 2, 2)), 0.0, np.zeros(0), 0.0, 0.0, 0, 0, 0,

@@ -19,10 +19,20 @@ always), A* over them (:mod:`papf.planning.lattice`), the path pulled straight a
 lines of sight. When no route meets δ, the least-risk route: the least bound δ' (the
 p_any of some lattice node) under which a route exists, the value of the bottleneck
 (minimax) path, found by one Dijkstra search with max in place of the sum
-(:func:`papf.planning.lattice.bottleneck_level`), and the route under it; it is flagged
+(:func:`papf.planning.lattice._lazy_bottleneck`), and the route under it; it is flagged
 (``feasible = False``).
 
-p_i is computed by eq. (12) (:func:`papf.planning.collision.collision_probability`) at the
+Both searches decide a node by an upper bound on its p_any first
+(:func:`papf.planning.point_risk.node_bound`, one error function per obstacle) and compute
+eq. (12) only where the bound does not settle it; the bottleneck search needs a node's
+risk only where its bound exceeds the level it is reached at, and starts from a lower
+bound on its result (the least risk on the ring just outside the start's escape disk,
+which every path crosses, and the goal's). The routes are those of computing eq. (12) at
+every visited node and the least-risk route over the whole lattice (``BOUNDS_FIRST =
+False``, kept as the benchmark's peer).
+
+p_i is computed by eq. (12) (the compiled ray rule, and the general method of
+:func:`papf.planning.collision.collision_probability` where that does not certify) at the
 nodes where it is neither surely small nor surely large: with σ the largest standard
 deviation of Σ_i, p_i(x) ≤ exp(−(d − R_s)²/(2σ²)) at a distance d > R_s from μ_i, and
 1 − p_i(x) ≤ exp(−(R_s − d)²/(2σ²)) at d < R_s; where either bound is below ``floor``
