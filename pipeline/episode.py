@@ -109,14 +109,16 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
 
     reached = collided = False
     collision_r2 = scenario.collision_radius**2
+    gx, gy, tolerance = float(goal[0]), float(goal[1]), scenario.goal_tolerance
     k = 0
     while True:
+        t = k * dt
         pose = np.array([state.x, state.y, state.heading])
         position = pose[:2]
         scan = None
         if sensor is not None and sensor.scans_at(k):
-            scan = sensor.measure(k * dt, pose, truth, sensor_rng)
-        estimates = tracker.update(k * dt, pose, scan)
+            scan = sensor.measure(t, pose, truth, sensor_rng)
+        estimates = tracker.update(t, pose, scan)
         means, covs = estimates.for_planner()
         if n and not collided:
             collided = nearest_squared(truth, state.x, state.y) <= collision_r2
@@ -134,7 +136,7 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
             p = cmd.probabilities
         else:
             p = collision_probability(means - position, covs, scenario.danger_radius)
-        rec.record(k, k * dt, state, cmd, p, estimates, truth, scan)
+        rec.record(k, t, state, cmd, p, estimates, truth, scan)
         if observer is not None:
             observer(k, state, estimates, scan, truth)
         if done:
@@ -143,7 +145,7 @@ def run_episode(scenario: Scenario, planner, *, seed, tracker=None, sensor=None,
         world.advance(dt)
         truth = world.positions
         k += 1
-        reached = math.hypot(state.x - goal[0], state.y - goal[1]) <= scenario.goal_tolerance
+        reached = math.hypot(state.x - gx, state.y - gy) <= tolerance
 
     rec.reached, rec.collided, rec.final_state = reached, collided, state
     rec.deterministic = sensor is None and planner_rng.bit_generator.state == planner_state
