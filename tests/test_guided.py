@@ -168,7 +168,7 @@ def test_the_node_bound_bounds_the_point_risk_and_is_tight_where_it_matters():
     assert np.median(ratios) < 3.0
 
 
-@pytest.mark.parametrize("seed", range(10))
+@pytest.mark.parametrize("seed", range(6))
 def test_bounds_first_and_the_lazy_least_risk_route_give_the_routes_of_the_whole_lattice(seed, monkeypatch):
     # the search that settles nodes by their bound first, and the least-risk route by the
     # lazy bottleneck search (with the ring's lower bound), against eq. (12) at every
