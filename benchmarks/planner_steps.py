@@ -24,13 +24,13 @@ from pathlib import Path
 
 import numpy as np
 
-from papf.pipeline import get_scenario
+from papf.pipeline import get_scenario, run_episode
 from papf.planning import route as route_module
 from papf.planning.registry import PLANNERS, make_planner
 from papf.planning.route import plan_route
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from references import two_call_papf  # noqa: E402
+from references import every_heading_risk_sampling, two_call_papf  # noqa: E402
 
 
 def step_time(name, n, calls=400, planner=None):
@@ -64,6 +64,7 @@ def route_time(start, goal, means, covs, repeats=5):
 
 
 def main():
+    case2 = get_scenario("paper-case2")
     print("planner step, one core")
     for name in PLANNERS:
         print(f"  {name:<14s}" + "".join(f"{n:>4d} obstacles {step_time(name, n) * 1e6:9.1f} us   " for n in (3, 30)))
@@ -76,12 +77,28 @@ def main():
             two.append(step_time("papf", n, planner=two_call_papf()))
         print(f"  {n:>3d} obstacles  one call {min(fused) * 1e6:7.1f} us, two calls {min(two) * 1e6:7.1f} us "
               f"({min(two) / min(fused):.2f}x; best of 5)")
+    print("risk-sampling settled by the bound (point_risk.probability_bound) beside the step that computes eq. (12) "
+          "for every heading (tests/references.py every_heading_risk_sampling), in turn, 5 passes each; and its "
+          "case-2 oracle episode, best of 3 each")
+    for n in (3, 30):
+        settled, every = [], []
+        for _ in range(5):
+            settled.append(step_time("risk-sampling", n))
+            every.append(step_time("risk-sampling", n, planner=every_heading_risk_sampling()))
+        print(f"  {n:>3d} obstacles  settled {min(settled) * 1e6:7.1f} us, every heading {min(every) * 1e6:7.1f} us "
+              f"({min(every) / min(settled):.2f}x; best of 5)")
+    episode = {}
+    for label, planner in (("settled", make_planner("risk-sampling")), ("every heading", every_heading_risk_sampling())) * 3:
+        begin = time.perf_counter()
+        run_episode(case2, planner, seed=0)
+        episode.setdefault(label, []).append(time.perf_counter() - begin)
+    print(f"  case-2 episode, oracle: settled {min(episode['settled']) * 1e3:.1f} ms, every heading "
+          f"{min(episode['every heading']) * 1e3:.1f} ms ({min(episode['every heading']) / min(episode['settled']):.2f}x)")
     print("papf-guided: one route, δ = 0.05, 0.5 m lattice (the median of 5), beside the code path before "
           "(route.BOUNDS_FIRST = False: eq. (12) at every node the search visits, the least-risk route over the "
           "whole lattice's risk), in turn")
     paper_prior = np.array([[1.0, 0.2], [0.2, 0.8]])
     broad = np.array([[3.6, 1.2], [1.2, 2.4]])
-    case2 = get_scenario("paper-case2")
     rows = []
     for label, cov, start in (("paper's priors, 60 m x 60 m", paper_prior, (0.0, 0.0)),
                               ("broad priors, vehicle among them", broad, (15.0, 12.0))):

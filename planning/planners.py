@@ -12,6 +12,7 @@ import numpy as np
 
 from papf.planning import potentials
 from papf.planning.collision import collision_probability, risk_and_gradient
+from papf.planning.point_risk import probability_bound
 from papf.planning.prediction import predict_beliefs, velocity_arrays
 from papf.core.planner import Command, Planner
 from papf.core.validation import check_positive
@@ -187,13 +188,27 @@ class RiskSampling(Planner):
             ahead, spread = predict_beliefs(means, covs, *motion, times)
             ahead, spread = np.swapaxes(ahead, 0, 1), np.swapaxes(spread, 0, 1)  # (H, N, 2), (H, N, 2, 2)
         rel = ahead[None] - future[:, :, None, :]  # (C, H, N, 2)
-        # one flat batch (the compiled fast path): every (candidate, time, obstacle) case
-        flat_cov = np.broadcast_to(spread[None], rel.shape[:-1] + (2, 2)).reshape(-1, 2, 2)
-        p = collision_probability(rel.reshape(-1, 2), flat_cov, self.safety_radius).reshape(rel.shape[:-1])
-        risk = 1.0 - np.prod(1.0 - p, axis=-1).min(axis=-1)  # worst time along each rollout
-        admissible = np.flatnonzero(risk <= self.risk_bound)
-        best = int(admissible[0]) if admissible.size else int(np.argmin(risk))
-        chosen = float(headings[best])
+        # An upper bound on every rollout's risk first (point_risk.probability_bound): the
+        # first heading whose bound is within δ is admissible, and only the headings before
+        # it need eq. (12) to know whether one of them is (all of them when none is)
+        bound = 1.0 - np.prod(1.0 - probability_bound(rel, spread[None], self.safety_radius), axis=-1).min(axis=-1)
+        settled = np.flatnonzero(bound <= self.risk_bound)
+        first = int(settled[0]) if settled.size else len(headings)
+        chosen = None
+        if first:
+            # one flat batch (the compiled fast path): every (candidate, time, obstacle) case
+            # of the headings before it
+            rel = rel[:first]
+            flat_cov = np.broadcast_to(spread[None], rel.shape[:-1] + (2, 2)).reshape(-1, 2, 2)
+            p = collision_probability(rel.reshape(-1, 2), flat_cov, self.safety_radius).reshape(rel.shape[:-1])
+            risk = 1.0 - np.prod(1.0 - p, axis=-1).min(axis=-1)  # worst time along each rollout
+            admissible = np.flatnonzero(risk <= self.risk_bound)
+            if admissible.size:
+                chosen = float(headings[int(admissible[0])])
+            elif first == len(headings):  # none is admissible: the least risky
+                chosen = float(headings[int(np.argmin(risk))])
+        if chosen is None:
+            chosen = float(headings[first])
         return Command(chosen, np.array([np.cos(chosen), np.sin(chosen)]), p_now)
 
 

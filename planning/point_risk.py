@@ -82,3 +82,18 @@ def node_bound(x, y, means, covs, radius, reach):
         u = 0.5 * math.erfc((math.sqrt(d2) - radius) / math.sqrt(2.0 * spread)) * (1.0 + BOUND_MARGIN)
         keep *= 1.0 - min(u, 1.0)
     return 1.0 - keep
+
+
+def probability_bound(mu_rel, cov, radius) -> np.ndarray:
+    """(...) upper bounds on eq. (12) for relative means ``mu_rel`` (..., 2) and
+    covariances ``cov`` (..., 2, 2) (broadcast), in NumPy: :func:`node_bound`'s
+    Φ(−(d − R)/σ_e) per case, widened by ``BOUND_MARGIN``; 1 where d ≤ R."""
+    from scipy.special import ndtr
+
+    d = np.hypot(mu_rel[..., 0], mu_rel[..., 1])
+    x, y = mu_rel[..., 0], mu_rel[..., 1]
+    spread = (x * x * cov[..., 0, 0] + x * y * (cov[..., 0, 1] + cov[..., 1, 0]) + y * y * cov[..., 1, 1])
+    outside = d > radius
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(outside, (d - radius) * d / np.sqrt(np.where(outside, spread, 1.0)), 0.0)
+    return np.where(outside, np.minimum(ndtr(-t) * (1.0 + BOUND_MARGIN), 1.0), 1.0)

@@ -401,6 +401,52 @@ def two_call_papf():
     return TwoCallPAPF()
 
 
+def every_heading_risk_sampling(**params):
+    """A RiskSampling planner whose step computes eq. (12) for every heading of its fan, as
+    it did before the bound settled the first admissible one (today's code path beside it
+    in the benchmark and the test)."""
+    from dataclasses import dataclass
+
+    from papf.planning import potentials
+    from papf.planning.collision import collision_probability
+    from papf.planning.planners import Command, RiskSampling, _own_speed
+    from papf.planning.prediction import predict_beliefs, velocity_arrays
+    from papf.planning.validation import check_estimates
+
+    @dataclass(frozen=True)
+    class EveryHeading(RiskSampling):
+        def command(self, position, heading, goal, means, covs, rng, velocities=None, velocity_covs=None,
+                    cross_covs=None, own_speed=None):
+            check_estimates(position, goal, means, covs)
+            to_goal = np.asarray(goal, float) - np.asarray(position, float)
+            goal_heading = float(np.arctan2(to_goal[1], to_goal[0]))
+            offsets = np.linspace(-np.pi, np.pi, int(self.candidates), endpoint=False)
+            offsets = offsets[np.argsort(np.abs(offsets), kind="stable")]
+            headings = goal_heading + offsets
+            if not len(means):
+                return Command(goal_heading, to_goal, np.zeros(0))
+            p_now, _ = potentials.relative_risk(position, means, covs, self.safety_radius)
+            times = self.horizon * np.arange(1, int(self.horizon_points) + 1) / int(self.horizon_points)
+            direction = np.stack([np.cos(headings), np.sin(headings)], axis=-1)
+            future = position + _own_speed(self.speed, own_speed) * times[None, :, None] * direction[:, None, :]
+            motion = velocity_arrays(len(means), velocities, velocity_covs, cross_covs)
+            if not any(a.any() for a in motion):
+                ahead, spread = means[None, :, :], covs[None, :]
+            else:
+                ahead, spread = predict_beliefs(means, covs, *motion, times)
+                ahead, spread = np.swapaxes(ahead, 0, 1), np.swapaxes(spread, 0, 1)
+            rel = ahead[None] - future[:, :, None, :]
+            flat_cov = np.broadcast_to(spread[None], rel.shape[:-1] + (2, 2)).reshape(-1, 2, 2)
+            p = collision_probability(rel.reshape(-1, 2), flat_cov, self.safety_radius).reshape(rel.shape[:-1])
+            risk = 1.0 - np.prod(1.0 - p, axis=-1).min(axis=-1)
+            admissible = np.flatnonzero(risk <= self.risk_bound)
+            best = int(admissible[0]) if admissible.size else int(np.argmin(risk))
+            chosen = float(headings[best])
+            return Command(chosen, np.array([np.cos(chosen), np.sin(chosen)]), p_now)
+
+    return EveryHeading(**params)
+
+
 def step_arrays_per_step(rec, spans=None):
     """``papf.pipeline.evaluation.step_arrays`` as it was before the p_i of a span were
     stacked: each step's p_i copied and its union risk taken one step at a time."""

@@ -280,3 +280,46 @@ def test_the_compiled_papf_step_refuses_a_case_beyond_the_certified_domain(exact
     cov = np.array([[[1e-12, 0.0], [0.0, 1.0]]])
     with pytest.raises(ValueError, match="certified"):
         ProbabilisticAPF(exact=exact).command(np.zeros(2), 0.0, np.array([30.0, 30.0]), np.array([[0.5, 0.0]]), cov, None)
+
+
+def test_risk_sampling_settled_by_the_bound_chooses_the_heading_of_every_heading_computed():
+    # the first heading whose upper bound (point_risk.probability_bound) is within δ is
+    # taken without eq. (12); against the step that computes every heading
+    # (tests/references.py), on static and moving estimates, in free space and among
+    # obstacles, where no heading is admissible too
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from references import every_heading_risk_sampling
+
+    from papf.planning.planners import RiskSampling
+    from papf.planning.point_risk import probability_bound
+
+    rng = np.random.default_rng(21)
+    chosen_without = 0
+    for trial in range(300):
+        delta = float(rng.choice([0.01, 0.05, 0.3]))
+        planner, peer = RiskSampling(risk_bound=delta), every_heading_risk_sampling(risk_bound=delta)
+        n = int(rng.integers(1, 12))
+        position = rng.uniform(0, 30, 2)
+        means = position + rng.normal(size=(n, 2)) * rng.uniform(2, 12)
+        a = rng.normal(size=(n, 2, 2)) * rng.uniform(0.1, 2.0)
+        covs = a @ np.swapaxes(a, 1, 2) + 0.01 * np.eye(2)
+        extra = {}
+        if trial % 3 == 0:
+            extra = dict(velocities=rng.normal(size=(n, 2)), velocity_covs=np.tile(np.eye(2) * 0.02, (n, 1, 1)),
+                         cross_covs=np.zeros((n, 2, 2)), own_speed=1.0)
+        goal = rng.uniform(0, 30, 2)
+        got = planner.command(position, 0.0, goal, means, covs, None, **extra)
+        want = peer.command(position, 0.0, goal, means, covs, None, **extra)
+        assert got.heading == want.heading
+        np.testing.assert_array_equal(got.force, want.force)
+        np.testing.assert_array_equal(got.probabilities, want.probabilities)
+        chosen_without += got.heading == float(np.arctan2(*(goal - position)[::-1]))
+    assert chosen_without > 30  # the goal heading itself was taken in many steps
+    # the bound bounds eq. (12)
+    mu = rng.normal(size=(5000, 2)) * 8
+    a = rng.normal(size=(5000, 2, 2))
+    cov = a @ np.swapaxes(a, 1, 2) + 0.05 * np.eye(2)
+    assert np.all(probability_bound(mu, cov, 5.0) >= collision_probability(mu, cov, 5.0))
