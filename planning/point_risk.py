@@ -63,37 +63,50 @@ BOUND_MARGIN = 1e-6
 
 
 @numba.njit(cache=True)
+def case_bound(dx, dy, c00, c01, c10, c11, radius):
+    """An upper bound on eq. (12) for a disk of ``radius`` whose centre lies (dx, dy) from
+    the belief's mean, covariance [[c00, c01], [c10, c11]]: every point of the disk lies
+    where e·(ξ − μ) ≥ d − R, e the direction of the offset, so p ≤ Φ(−(d − R)/σ_e) with
+    σ_e² = eᵀΣe (the half-plane beyond the disk's tangent); 1 for d ≤ R. Widened by
+    ``BOUND_MARGIN``."""
+    d2 = dx * dx + dy * dy
+    if d2 <= radius * radius:
+        return 1.0
+    spread = (dx * dx * c00 + dx * dy * (c01 + c10) + dy * dy * c11) / d2
+    u = 0.5 * math.erfc((math.sqrt(d2) - radius) / math.sqrt(2.0 * spread)) * (1.0 + BOUND_MARGIN)
+    return min(u, 1.0)
+
+
+@numba.njit(cache=True)
 def node_bound(x, y, means, covs, radius, reach):
-    """An upper bound on :func:`node_risk` at (x, y): with d the distance from μ_i to the
-    node and e their direction, every point of the disk lies where e·(ξ − μ_i) ≥ d − R_s,
-    so p_i ≤ Φ(−(d − R_s)/σ_e) with σ_e² = eᵀΣ_i e (the half-plane beyond the disk's
-    tangent); 1 for a node within R_s of a mean; widened by ``BOUND_MARGIN``. An obstacle
-    beyond ``reach`` of R_s counts 0, as in :func:`node_risk`, whose value it bounds."""
+    """An upper bound on :func:`node_risk` at (x, y): 1 − Π(1 − :func:`case_bound`) over the
+    obstacles; an obstacle beyond ``reach`` of R_s counts 0, as in :func:`node_risk`, whose
+    value it bounds."""
     keep = 1.0
-    r2 = radius * radius
     for k in range(means.shape[0]):
         dx, dy = x - means[k, 0], y - means[k, 1]
-        d2 = dx * dx + dy * dy
-        if d2 <= r2:
-            return 1.0
-        if d2 >= (radius + reach[k]) ** 2:
+        if dx * dx + dy * dy >= (radius + reach[k]) ** 2:
             continue
-        spread = (dx * dx * covs[k, 0, 0] + dx * dy * (covs[k, 0, 1] + covs[k, 1, 0]) + dy * dy * covs[k, 1, 1]) / d2
-        u = 0.5 * math.erfc((math.sqrt(d2) - radius) / math.sqrt(2.0 * spread)) * (1.0 + BOUND_MARGIN)
-        keep *= 1.0 - min(u, 1.0)
+        u = case_bound(dx, dy, covs[k, 0, 0], covs[k, 0, 1], covs[k, 1, 0], covs[k, 1, 1], radius)
+        if u >= 1.0:
+            return 1.0
+        keep *= 1.0 - u
     return 1.0 - keep
 
 
-def probability_bound(mu_rel, cov, radius) -> np.ndarray:
-    """(...) upper bounds on eq. (12) for relative means ``mu_rel`` (..., 2) and
-    covariances ``cov`` (..., 2, 2) (broadcast), in NumPy: :func:`node_bound`'s
-    Φ(−(d − R)/σ_e) per case, widened by ``BOUND_MARGIN``; 1 where d ≤ R."""
-    from scipy.special import ndtr
+@numba.njit(cache=True)
+def _case_bounds(mu, cov, radius, out):
+    for i in range(mu.shape[0]):
+        out[i] = case_bound(mu[i, 0], mu[i, 1], cov[i, 0, 0], cov[i, 0, 1], cov[i, 1, 0], cov[i, 1, 1], radius)
 
-    d = np.hypot(mu_rel[..., 0], mu_rel[..., 1])
-    x, y = mu_rel[..., 0], mu_rel[..., 1]
-    spread = (x * x * cov[..., 0, 0] + x * y * (cov[..., 0, 1] + cov[..., 1, 0]) + y * y * cov[..., 1, 1])
-    outside = d > radius
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(outside, (d - radius) * d / np.sqrt(np.where(outside, spread, 1.0)), 0.0)
-    return np.where(outside, np.minimum(ndtr(-t) * (1.0 + BOUND_MARGIN), 1.0), 1.0)
+
+def probability_bound(mu_rel, cov, radius) -> np.ndarray:
+    """(...) :func:`case_bound` of each case: relative means ``mu_rel`` (..., 2) and
+    covariances ``cov`` (..., 2, 2), broadcast, one ``radius``; one compiled pass."""
+    mu_rel, cov = np.asarray(mu_rel, float), np.asarray(cov, float)
+    shape = np.broadcast_shapes(mu_rel.shape[:-1], cov.shape[:-2])
+    mu = np.ascontiguousarray(np.broadcast_to(mu_rel, shape + (2,)).reshape(-1, 2))
+    flat = np.ascontiguousarray(np.broadcast_to(cov, shape + (2, 2)).reshape(-1, 2, 2))
+    out = np.empty(mu.shape[0])
+    _case_bounds(mu, flat, float(radius), out)
+    return out.reshape(shape)
