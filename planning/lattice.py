@@ -146,6 +146,50 @@ def _astar(state, h, si, sj, gi, gj, lazy, flags):
 
 
 @numba.njit(cache=True)
+def _before(a1, b1, a2, b2):
+    """Whether the key (a1, b1) comes before (a2, b2), lexicographically."""
+    return a1 < a2 or (a1 == a2 and b1 < b2)
+
+
+@numba.njit(cache=True)
+def _push2(heap_a, heap_b, heap_n, size, a, b, node):
+    """:func:`_push` with the lexicographic key (a, b)."""
+    k = size
+    heap_a[k], heap_b[k], heap_n[k] = a, b, node
+    while k > 0:
+        parent = (k - 1) // 2
+        if not _before(heap_a[k], heap_b[k], heap_a[parent], heap_b[parent]):
+            break
+        heap_a[parent], heap_a[k] = heap_a[k], heap_a[parent]
+        heap_b[parent], heap_b[k] = heap_b[k], heap_b[parent]
+        heap_n[parent], heap_n[k] = heap_n[k], heap_n[parent]
+        k = parent
+    return size + 1
+
+
+@numba.njit(cache=True)
+def _pop2(heap_a, heap_b, heap_n, size):
+    """:func:`_pop` with the lexicographic key of :func:`_push2`."""
+    node = heap_n[0]
+    size -= 1
+    heap_a[0], heap_b[0], heap_n[0] = heap_a[size], heap_b[size], heap_n[size]
+    k = 0
+    while True:
+        left, right, least = 2 * k + 1, 2 * k + 2, k
+        if left < size and _before(heap_a[left], heap_b[left], heap_a[least], heap_b[least]):
+            least = left
+        if right < size and _before(heap_a[right], heap_b[right], heap_a[least], heap_b[least]):
+            least = right
+        if least == k:
+            break
+        heap_a[least], heap_a[k] = heap_a[k], heap_a[least]
+        heap_b[least], heap_b[k] = heap_b[k], heap_b[least]
+        heap_n[least], heap_n[k] = heap_n[k], heap_n[least]
+        k = least
+    return node, size
+
+
+@numba.njit(cache=True)
 def _lazy_bottleneck(gi, gj, here, lazy, flags):
     """The least L such that a path from ``lazy``'s start to (gi, gj) exists over nodes
     whose point risk is at most L (the start's own not counted; a node near the start no
@@ -154,7 +198,13 @@ def _lazy_bottleneck(gi, gj, here, lazy, flags):
     when none exists. A risk not yet in ``lazy``'s cache is computed only where the node's
     upper bound exceeds the level it would be reached at (a node whose bound is at most
     that level is reached at that level, whatever its risk). NaN when a risk could not be
-    certified (``flags[0]``)."""
+    certified (``flags[0]``).
+
+    Nodes reached at the same level are taken in A*'s order (the key is the level, then
+    the path length plus the straight distance to the goal, lexicographically: both parts
+    are monotone along a path, so the search stays exact). Without it, every node the
+    bottleneck's level lets through ties, and the search floods the whole lattice at that
+    level before it meets the goal; with it, it heads for the goal."""
     xs, ys, means, covs, radius, reach, _, _, si, sj, escape2, risk, _, _ = lazy
     nx, ny = risk.shape
     n = nx * ny
@@ -184,13 +234,14 @@ def _lazy_bottleneck(gi, gj, here, lazy, flags):
         if flags[0]:
             return np.nan
     level = np.full(n, np.inf)
+    length = np.full(n, np.inf)  # the path length the level was reached by, in lattice spacings
     done = np.zeros(n, np.bool_)
-    heap_f, heap_n = np.empty(16 * n + 1), np.empty(16 * n + 1, np.int64)
+    heap_a, heap_b, heap_n = np.empty(16 * n + 1), np.empty(16 * n + 1), np.empty(16 * n + 1, np.int64)
     start, goal = si * ny + sj, gi * ny + gj
-    level[start] = -np.inf
-    size = _push(heap_f, heap_n, 0, -np.inf, start)
+    level[start], length[start] = -np.inf, 0.0
+    size = _push2(heap_a, heap_b, heap_n, 0, -np.inf, 0.0, start)
     while size > 0:
-        node, size = _pop(heap_f, heap_n, size)
+        node, size = _pop2(heap_a, heap_b, heap_n, size)
         if done[node]:
             continue
         done[node] = True
@@ -217,9 +268,10 @@ def _lazy_bottleneck(gi, gj, here, lazy, flags):
                     risk[a, b] = r
             if r == r and not (near and r <= here):
                 c = max(reached, r)
-            if c < level[other]:
-                level[other] = c
-                size = _push(heap_f, heap_n, size, c, other)
+            g = length[node] + math.hypot(MOVES[m, 0], MOVES[m, 1])
+            if _before(c, g, level[other], length[other]):
+                level[other], length[other] = c, g
+                size = _push2(heap_a, heap_b, heap_n, size, c, g + math.hypot(a - gi, b - gj), other)
     return np.inf
 
 

@@ -94,17 +94,22 @@ def test_no_route_within_the_bound_gives_the_least_risk_route_flagged():
     assert not len(lattice_path(free_under(np.nextafter(route.bound, 0)), route.resolution, s, g))
 
 
+@pytest.mark.parametrize("ties", [False, True])
 @pytest.mark.parametrize("seed", range(8))
-def test_the_bottleneck_level_is_the_least_bound_with_a_path(seed):
+def test_the_bottleneck_level_is_the_least_bound_with_a_path(seed, ties):
     # the least-risk route's bound by one minimax search, against a bisection over the
     # lattice's values with lattice_path (what route.py did before), on random lattices
-    # with -inf (always passable) nodes near the start, as route.py makes them
+    # with -inf (always passable) nodes near the start, as route.py makes them; with
+    # ties, the values take five levels only, so that many nodes are reached at the same
+    # level and the search's A* order among them decides which it takes first
     from papf.planning.lattice import bottleneck_level
     from references import bisection_level
 
     rng = np.random.default_rng(seed)
     nx, ny = rng.integers(5, 40, 2)
     values = rng.random((nx, ny)) ** 3
+    if ties:
+        values = np.round(values * 4) / 4
     values[: nx // 3, : ny // 3][rng.random((nx // 3, ny // 3)) < 0.3] = -np.inf
     s, g = (0, 0), (int(nx) - 1, int(ny) - 1)
     level = bottleneck_level(values, s, g)
@@ -206,6 +211,27 @@ def test_bounds_first_and_the_lazy_least_risk_route_give_the_routes_of_the_whole
             np.testing.assert_array_equal(new.points, old.points)
             infeasible += not new.feasible
     assert infeasible >= 2  # the least-risk route was met
+
+
+def test_the_least_risk_route_among_very_broad_beliefs_is_the_whole_lattice_s(monkeypatch):
+    # the planner benchmark's slowest case before the bottleneck search took equal levels
+    # in A*'s order: 30 beliefs of σ 4 m over a 60 m square, the vehicle among them, no
+    # route within δ (the whole lattice but the goal's band reached at the bottleneck's
+    # level); the same route as the whole lattice's least-risk route
+    from papf.planning import route as route_module
+
+    rng = np.random.default_rng(37)
+    means = rng.uniform(0, 60, (30, 2))
+    angle = rng.uniform(0, np.pi, 30)
+    c, s = np.cos(angle), np.sin(angle)
+    turn = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+    covs = turn @ np.diag([16.0, 8.0]) @ np.swapaxes(turn, 1, 2)
+    new = plan_route(means[0] + 0.5, (60.0, 60.0), means, covs, 5.0, 0.05)
+    monkeypatch.setattr(route_module, "BOUNDS_FIRST", False)
+    old = plan_route(means[0] + 0.5, (60.0, 60.0), means, covs, 5.0, 0.05)
+    assert not new.feasible and 0.05 < new.bound < 1
+    assert (new.bound, new.risk, new.feasible, new.length) == (old.bound, old.risk, old.feasible, old.length)
+    np.testing.assert_array_equal(new.points, old.points)
 
 
 def test_bad_route_parameters_are_value_errors_naming_them():
