@@ -20,6 +20,11 @@ from papf.experiments.spec import DEFAULT_GRID, parse_spec
 MOVING = DEFAULT_GRID.with_name("moving.toml")
 HELD_OUT = 1000  # added to the shipped spec's seed
 NO_WORSE = 0.05  # [m]: "no deeper" as non-inferiority, the paired interval's upper end within 5 cm
+# "no more collisions" as non-inferiority where the mean difference is not at most zero:
+# the paired interval's upper end within 5 percentage points (the finest that 100 worlds
+# resolve: two planners that each collide in a few per cent of them give an interval about
+# ±0.03 wide)
+NO_MORE_COLLISIONS = 0.05
 
 
 @pytest.mark.statistical
@@ -160,26 +165,38 @@ def test_guided_planner_passes_case2_with_the_ekf_and_leaves_the_apf_trap(tmp_pa
 
 @pytest.mark.statistical
 def test_guided_planner_on_generated_worlds_and_moving_obstacles(tmp_path):
-    # benchmark-small on the held-out seed, 2 worlds per difficulty level (20 worlds),
-    # papf-guided beside papf-exact (the same repulsion), the oracle and the EKF
+    # benchmark-small on the held-out seed, papf-guided beside papf-exact (the same
+    # repulsion): with the EKF 2 worlds per difficulty level (20 worlds); with the oracle,
+    # whose runs cost a tenth as much, all 10 (100 worlds: 20 hold only 4 moving worlds,
+    # too few to tell two collision rates of a few per cent apart)
     raw = _held_out("benchmark-small.toml", replicates=2)
     raw["axes"]["planner.name"] = ["papf-exact", "papf-guided"]
-    runs = _run(raw, tmp_path / "bench")
-    feasible = runs[runs["feasible"].astype(bool)]
-    guided = feasible[feasible["planner.name"] == "papf-guided"]
-    assert guided["world_id"].nunique() >= 18
-    assert (guided["outcome"] == "reached").mean() >= 0.95
-    assert guided["spl_safe"].median() >= 0.85
-    # with the EKF no deeper into the danger zones, and no more collisions, than papf-exact
-    # on the same worlds (paired over the 20 worlds: the mean difference at most zero).
-    # With the oracle this does not hold on this seed: two of its four moving-world runs
-    # collide (broad beliefs of the crossing obstacles, which the oracle only predicts);
-    # the README says so
-    pooled = feasible.assign(scenario="benchmark", collided=feasible["collided"].astype(float))
-    ekf = pooled[pooled["tracker.name"] == "ekf"]
-    for metric in ("violation_depth_m", "collided"):
-        diff = paired_difference(ekf, "papf-guided", "papf-exact", metric=metric, pool=True)
-        assert len(diff) == 1 and diff.loc[0, "worlds"] >= 18 and diff.loc[0, "mean_difference"] <= 0, diff
+    raw["axes"]["tracker.name"] = ["ekf"]
+    ekf = _run(raw, tmp_path / "bench-ekf")
+    raw = _held_out("benchmark-small.toml")
+    raw["axes"]["planner.name"] = ["papf-exact", "papf-guided"]
+    raw["axes"]["tracker.name"] = ["oracle"]
+    oracle = _run(raw, tmp_path / "bench-oracle")
+    for runs, worlds in ((ekf, 18), (oracle, 90)):
+        feasible = runs[runs["feasible"].astype(bool)]
+        guided = feasible[feasible["planner.name"] == "papf-guided"]
+        assert guided["world_id"].nunique() >= worlds
+        assert (guided["outcome"] == "reached").mean() >= 0.95
+        assert guided["spl_safe"].median() >= 0.85
+        # no deeper into the danger zones, and no more collisions, than papf-exact on the
+        # same worlds (paired over worlds). With the EKF: the mean difference at most zero.
+        # With the oracle: no deeper by the mean, and the collision rate non-inferior, the
+        # upper end of the paired interval within NO_MORE_COLLISIONS (its mean difference
+        # is +0.01 on this seed: 2 moving-world runs collide against papf-exact's 1, as the
+        # README says)
+        pooled = feasible.assign(scenario="benchmark", collided=feasible["collided"].astype(float))
+        depth = paired_difference(pooled, "papf-guided", "papf-exact", metric="violation_depth_m", pool=True)
+        collided = paired_difference(pooled, "papf-guided", "papf-exact", metric="collided", pool=True)
+        assert len(depth) == 1 and depth.loc[0, "worlds"] >= worlds and depth.loc[0, "mean_difference"] <= 0, depth
+        if runs is ekf:
+            assert collided.loc[0, "mean_difference"] <= 0, collided
+        else:
+            assert collided.loc[0, "hi"] <= NO_MORE_COLLISIONS, collided
     # moving obstacles: no deeper into the danger zone than papf-velocity (paired, pooled
     # over the four scenarios): non-inferior within NO_WORSE, the upper end of the
     # interval of the mean difference. 12 replicates (48 worlds): with 24, one world's
