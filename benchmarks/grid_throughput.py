@@ -42,7 +42,7 @@ def run(replicates, *backend):
     with tempfile.TemporaryDirectory() as folder:
         spec = Path(folder) / "spec.toml"
         spec.write_text(SPEC.format(replicates=replicates))
-        code = ("import resource, sys; from experiments.cli import main; rc = main(sys.argv[1:]); "
+        code = ("import resource, sys; from papf.experiments.cli import main; rc = main(sys.argv[1:]); "
                 "print('maxrss', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss); sys.exit(rc)")
         done = subprocess.run([sys.executable, "-c", code, "grid", "run", str(spec), "--out", str(Path(folder) / "out"),
                                "--quiet", *backend], capture_output=True, text=True)
