@@ -11,7 +11,9 @@ paper's priors and a route within δ; the same with the broad priors of the step
 route, the slow case before the bounds-first search); case 2's priors; and sharp, elongated
 and very broad estimates scattered over the square (the vehicle among the elongated and
 broad ones). Each beside the
-code path before (``route.BOUNDS_FIRST = False``), in turn in the same process.
+code path before (``route.BOUNDS_FIRST = False``), in turn in the same process; the
+least-risk routes also beside their bottleneck search keyed by the level alone (before it
+took equal levels in A*'s order: ``tests/previous_bottleneck.py``).
 
 Run: ``make bench`` (or ``.venv/bin/python benchmarks/planner_steps.py``).
 """
@@ -25,11 +27,13 @@ from pathlib import Path
 import numpy as np
 
 from papf.pipeline import get_scenario, run_episode
+from papf.planning import lattice as lattice_module
 from papf.planning import route as route_module
 from papf.planning.registry import PLANNERS, make_planner
 from papf.planning.route import plan_route
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from previous_bottleneck import level_only_bottleneck  # noqa: E402
 from references import every_heading_risk_sampling, two_call_papf  # noqa: E402
 
 
@@ -131,9 +135,18 @@ def main():
         finally:
             route_module.BOUNDS_FIRST = True
         assert previous.bound == route.bound and np.array_equal(previous.points, route.points)
+        flooding = ""
+        if not route.feasible:  # the least-risk route: beside its search keyed by the level alone
+            route_module._lazy_bottleneck = level_only_bottleneck
+            try:
+                level_only, same = route_time(start, goal, means, covs)
+            finally:
+                route_module._lazy_bottleneck = lattice_module._lazy_bottleneck
+            assert same.bound == route.bound and np.array_equal(same.points, route.points)
+            flooding = f"; its bottleneck search keyed by the level alone {level_only * 1e3:.1f} ms ({level_only / seconds:.1f}x)"
         print(f"  {label:<38s} {len(means):>3d} obstacles {seconds * 1e3:8.1f} ms  (within δ: {route.feasible}, "
               f"lattice {route.resolution:.2f} m, length {route.length:.1f} m); the code path before "
-              f"{before * 1e3:.1f} ms ({before / seconds:.1f}x), the same route")
+              f"{before * 1e3:.1f} ms ({before / seconds:.1f}x), the same route{flooding}")
 
 if __name__ == "__main__":
     main()
