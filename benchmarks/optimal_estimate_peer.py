@@ -8,8 +8,8 @@ better under the model; if it too leaves the ANEES outside its 95 % band on the 
 steps, the shortfall belongs to the drawn noise, not to the tracker.
 
 Prints per obstacle O1/O2/O3: position RMSE at the sampled steps, the share of sampled
-steps whose ANEES over the runs lies in its two-sided 95 % band, and the largest gap
-between the two estimates, for two disjoint sets of 30 seeds.
+steps whose ANEES over the runs lies in its two-sided 95 % band, and the median and largest
+distance between the two estimates, for two disjoint sets of 30 seeds.
 
 Run: ``.venv/bin/python benchmarks/optimal_estimate_peer.py`` (about 2 minutes).
 """
@@ -101,7 +101,7 @@ def summary(records):
         inside = (anees >= lo) & (anees <= hi)
         e2 = np.sum(err**2, axis=-1)
         out[label] = (np.sqrt(np.nanmean(e2, axis=(0, 1))), inside.mean(axis=0), err)
-    gap = np.nanmax(np.hypot(*(out["EKF"][2] - out["batch MAP"][2]).transpose(3, 0, 1, 2)), axis=(0, 1))
+    gap = np.hypot(*(out["EKF"][2] - out["batch MAP"][2]).transpose(3, 0, 1, 2))  # (runs, steps, n)
     return out, gap
 
 
@@ -113,7 +113,11 @@ def main():
         for label, (rmse, band, _) in out.items():
             print(f"  {label:<10s} RMSE {'/'.join(f'{v:.3f}' for v in rmse)} m   ANEES in band "
                   f"{'/'.join(f'{v:.2f}' for v in band)}")
-        print(f"  largest |EKF - batch MAP| at a sampled step: {'/'.join(f'{v:.3f}' for v in gap)} m")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            median, largest = np.nanmedian(gap, axis=(0, 1)), np.nanmax(gap, axis=(0, 1))
+        print(f"  |EKF - batch MAP| at the sampled steps: median {'/'.join(f'{v * 1e3:.1f}' for v in median)} mm, "
+              f"largest {'/'.join(f'{v:.3f}' for v in largest)} m")
 
 
 if __name__ == "__main__":
