@@ -38,6 +38,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/soft_update.py
 	$(BIN)/python benchmarks/stone_soup_peer.py
 	$(BIN)/python benchmarks/anees_criterion.py
+	$(BIN)/python benchmarks/optimal_estimate_peer.py
 	$(BIN)/python benchmarks/planner_steps.py
 	$(BIN)/python benchmarks/grid_throughput.py
 	$(BIN)/python benchmarks/summary_speed.py
