@@ -10,11 +10,11 @@ import warnings
 import numpy as np
 import pytest
 
-from papf.pipeline.scenarios import ObstaclePrior, Scenario
-from papf.tracking import KalmanTracker
+from papf.pipeline.scenarios import ObstaclePrior, Scenario, get_scenario
+from papf.tracking import KalmanTracker, RangeBearingSensor
 from papf.tracking.measurements import range_bearing
 from papf.tracking.sensors import Scan
-from tracking_accuracy import BEFORE, accuracy
+from tracking_accuracy import BEFORE, accuracy, batch_map_summary, beside_batch_map
 
 R = np.diag([0.25, math.radians(2.0) ** 2])
 
@@ -84,6 +84,23 @@ def test_managed_tracking_is_accurate_on_thirty_seeds_of_case_2(start):
         sums = managed["run_sums"][:15, 2]  # (squared error, count) of O3 in the same 15 worlds
         assert np.sqrt(sums[:, 0].sum() / sums[:, 1].sum()) < 0.5 * default["rmse_m"][2]
         assert default["reset_tracks"] > 0
+
+
+@pytest.mark.statistical
+def test_the_tracker_is_as_consistent_as_the_best_estimate_of_the_same_scans():
+    # beside the batch MAP estimate from the prior and every true detection of each
+    # obstacle up to each step (no association, no clutter: the best those scans allow),
+    # on seeds other than the README's (benchmarks/optimal_estimate_peer.py runs 0-59):
+    # the EKF's ANEES is in band on as many sampled steps (within 0.05), its RMSE within
+    # 10 %, and the two estimates a few millimetres apart by the median (the posterior
+    # σ is about 2 cm), so what the ANEES criterion misses is the scans', not the tracker's
+    out, gap = batch_map_summary(beside_batch_map(range(60, 90), get_scenario("paper-case2"), RangeBearingSensor()))
+    (ekf_rmse, ekf_band, _), (best_rmse, best_band, _) = out["EKF"], out["batch MAP"]
+    assert np.all(ekf_band >= best_band - 0.05), (ekf_band, best_band)
+    assert np.all(ekf_rmse <= 1.1 * best_rmse), (ekf_rmse, best_rmse)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        assert np.all(np.nanmedian(gap, axis=(0, 1)) <= 0.005), np.nanmedian(gap, axis=(0, 1))
 
 
 def test_negative_information_keeps_a_prior_whose_obstacle_is_just_beyond_the_range_from_taking_clutter():

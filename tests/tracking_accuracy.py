@@ -5,6 +5,8 @@ first scan whose ANEES over the runs lies in its two-sided 95 % band; and false 
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from scipy.stats import chi2
 
@@ -74,3 +76,90 @@ def report(label, result) -> str:
     return (f"{label:<36s} rmse {rmse} m  coverage {fmt(result['coverage'], '{:.4f}')}  "
             f"ANEES in band {fmt(result['anees_band'], '{:.2f}')}  false {result['false_tracks']}  "
             f"breaks {result['track_breaks']}  restarts {result['reset_tracks']}  ({result['runs']} runs)")
+
+
+# --- beside the best estimate the scans allow (benchmarks/optimal_estimate_peer.py) ---
+
+EVERY = 5  # sampled steps
+ITERATIONS = 8  # Gauss–Newton from the prior mean
+
+
+def _wrap(angle):
+    return (angle + np.pi) % (2 * np.pi) - np.pi
+
+
+def batch_map(mean, cov, poses, z, noise):
+    """The MAP position from the prior N(mean, cov) and range–bearing detections ``z``
+    (m, 2) taken from ``poses`` (m, 3), and its Laplace covariance."""
+    prior_info = np.linalg.inv(cov)
+    info_r, info_b = 1.0 / noise[0, 0], 1.0 / noise[1, 1]
+    x = np.array(mean, float)
+    for _ in range(ITERATIONS):
+        d = x - poses[:, :2]
+        r2 = d[:, 0] ** 2 + d[:, 1] ** 2
+        r = np.sqrt(r2)
+        y_r = z[:, 0] - r
+        y_b = _wrap(z[:, 1] - (np.arctan2(d[:, 1], d[:, 0]) - poses[:, 2]))
+        hr = d / r[:, None]  # ∂r/∂x
+        hb = np.stack([-d[:, 1], d[:, 0]], axis=1) / r2[:, None]  # ∂b/∂x
+        info = prior_info + info_r * hr.T @ hr + info_b * hb.T @ hb
+        grad = prior_info @ (mean - x) + info_r * hr.T @ y_r + info_b * hb.T @ y_b
+        x = x + np.linalg.solve(info, grad)
+    return x, np.linalg.inv(info)
+
+
+def beside_batch_map(seeds, scenario, sensor):
+    """Per run (one world each): the default EKF's errors and covariances at every
+    EVERY-th step and the batch MAP estimate's (:func:`batch_map`) from the prior and every
+    true detection of each obstacle up to that step."""
+    n = len(scenario.obstacles)
+    records = []
+    for seed in seeds:
+        detections = [[] for _ in range(n)]
+
+        def observe(k, state, estimates, scan, truth, detections=detections):
+            if scan is None:
+                return
+            origin, z = np.asarray(scan.origin), np.asarray(scan.z, float)
+            for j in np.flatnonzero(origin >= 0):
+                detections[origin[j]].append((k, *np.asarray(scan.pose, float), *z[j]))
+
+        episode = run_episode(scenario, ProbabilisticAPF(), seed=seed, tracker=make_tracker("ekf"), sensor=sensor,
+                              observer=observe)
+        err, cov = metrics.position_errors(episode.steps, n)
+        truth = np.stack([episode.steps[[f"truth_x_{i + 1}" for i in range(n)]].to_numpy(),
+                          episode.steps[[f"truth_y_{i + 1}" for i in range(n)]].to_numpy()], -1)
+        steps = np.arange(EVERY, len(err), EVERY)
+        best_err = np.full((len(steps), n, 2), np.nan)
+        best_cov = np.full((len(steps), n, 2, 2), np.nan)
+        for i, prior in enumerate(scenario.obstacles):
+            table = np.array(detections[i], float).reshape(-1, 6)
+            for row, k in enumerate(steps):
+                upto = table[table[:, 0] <= k]
+                x, P = batch_map(prior.mean, prior.cov, upto[:, 1:4], upto[:, 4:6], sensor.noise)
+                best_err[row, i], best_cov[row, i] = x - truth[k, i], P
+        records.append((err[steps], cov[steps], best_err, best_cov))
+    return records
+
+
+def batch_map_summary(records):
+    """Per estimator (EKF, batch MAP): RMSE (n,) over the sampled steps, the share of them
+    whose ANEES over the runs lies in its two-sided 95 % band (n,), and the errors; and
+    the distance between the two estimates (runs, steps, n)."""
+    rows = min(len(r[0]) for r in records)
+    out = {}
+    for label, e_at, c_at in (("EKF", 0, 1), ("batch MAP", 2, 3)):
+        err = np.stack([r[e_at][:rows] for r in records])
+        cov = np.stack([r[c_at][:rows] for r in records])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            nees = metrics.nees(err, cov)  # (runs, steps, n)
+            anees = np.nanmean(nees, axis=0)
+        counts = np.sum(np.isfinite(nees), axis=0)
+        lo = chi2.ppf(0.025, 2 * counts) / np.maximum(counts, 1)
+        hi = chi2.ppf(0.975, 2 * counts) / np.maximum(counts, 1)
+        inside = (anees >= lo) & (anees <= hi)
+        e2 = np.sum(err**2, axis=-1)
+        out[label] = (np.sqrt(np.nanmean(e2, axis=(0, 1))), inside.mean(axis=0), err)
+    gap = np.hypot(*(out["EKF"][2] - out["batch MAP"][2]).transpose(3, 0, 1, 2))  # (runs, steps, n)
+    return out, gap
