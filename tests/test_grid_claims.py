@@ -173,9 +173,9 @@ def test_guided_planner_on_generated_worlds_and_moving_obstacles(tmp_path):
     raw["axes"]["planner.name"] = ["papf-exact", "papf-guided"]
     raw["axes"]["tracker.name"] = ["ekf"]
     ekf = _run(raw, tmp_path / "bench-ekf")
-    raw = _held_out("benchmark-small.toml")
-    raw["axes"]["planner.name"] = ["papf-exact", "papf-guided"]
-    raw["axes"]["tracker.name"] = ["oracle"]
+    raw = tomllib.loads(DEFAULT_GRID.with_name("guided_heldout.toml").read_text())  # the same cut, shipped
+    small = tomllib.loads(DEFAULT_GRID.with_name("benchmark-small.toml").read_text())
+    assert raw["seed"] == small["seed"] + HELD_OUT and raw["subgrid"] == small["subgrid"]
     oracle = _run(raw, tmp_path / "bench-oracle")
     for runs, worlds in ((ekf, 18), (oracle, 90)):
         feasible = runs[runs["feasible"].astype(bool)]
