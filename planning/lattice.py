@@ -21,6 +21,7 @@ from papf.planning.point_risk import node_bound, node_risk
 
 MOVES = np.array([(dx, dy) for dx in range(-2, 3) for dy in range(-2, 3)
                    if max(abs(dx), abs(dy)) == 1 or abs(dx * dy) == 2], np.int64)  # 16: 8 neighbours, 8 knight's moves
+STEPS = np.hypot(MOVES[:, 0], MOVES[:, 1])  # their lengths, in lattice spacings
 
 
 @numba.njit(cache=True)
@@ -190,6 +191,59 @@ def _pop2(heap_a, heap_b, heap_n, size):
 
 
 @numba.njit(cache=True)
+def _least_level(gi, gj, lazy, flags):
+    """A lower bound on the bottleneck value from ``lazy``'s start to (gi, gj), below which
+    no node's risk matters (a level below it is as good as it): every path leaves the
+    start's escape disk through the ring of the three nodes beyond it (a move spans less
+    than three), so the value is at least the least risk on that ring when the goal lies
+    beyond it, and at least the goal's risk; −inf when the goal is inside the ring, NaN
+    when a risk could not be certified (``flags[0]``)."""
+    xs, ys, means, covs, radius, reach, _, _, si, sj, escape2, risk, _, _ = lazy
+    nx, ny = risk.shape
+    outer = (math.sqrt(escape2) + 3.0) ** 2
+    if (gi - si) ** 2 + (gj - sj) ** 2 <= outer:
+        return -np.inf
+    ring = np.inf
+    span = int(math.sqrt(outer)) + 1
+    for a in range(max(0, si - span), min(nx, si + span + 1)):
+        for b in range(max(0, sj - span), min(ny, sj + span + 1)):
+            q = (a - si) * (a - si) + (b - sj) * (b - sj)
+            if escape2 < q <= outer:
+                r = risk[a, b]
+                if r != r:
+                    r = node_risk(xs[a], ys[b], means, covs, radius, reach, flags, True)
+                    risk[a, b] = r
+                ring = min(ring, r)
+    r = risk[gi, gj]
+    if r != r:
+        r = node_risk(xs[gi], ys[gj], means, covs, radius, reach, flags, True)
+        risk[gi, gj] = r
+    return np.nan if flags[0] else max(ring, r)
+
+
+@numba.njit(cache=True)
+def _level_at(a, b, reached, here, lazy, flags):
+    """The level node (a, b) is reached at from a node reached at ``reached``: the larger
+    of the two and its risk (a node near the start no riskier than ``here`` adds nothing).
+    Its risk is computed (and kept in ``lazy``'s cache) only where its upper bound exceeds
+    ``reached``; NaN when it could not be certified (``flags[0]``)."""
+    xs, ys, means, covs, radius, reach, _, _, si, sj, escape2, risk, _, _ = lazy
+    near = (a - si) * (a - si) + (b - sj) * (b - sj) <= escape2
+    r = risk[a, b]
+    if r != r:
+        u = _upper(a, b, lazy)
+        if (near and u <= here) or u <= reached:
+            return reached
+        r = node_risk(xs[a], ys[b], means, covs, radius, reach, flags, True)
+        if flags[0]:
+            return np.nan
+        risk[a, b] = r
+    if near and r <= here:
+        return reached
+    return max(reached, r)
+
+
+@numba.njit(cache=True)
 def _lazy_bottleneck(gi, gj, here, lazy, flags):
     """The least L such that a path from ``lazy``'s start to (gi, gj) exists over nodes
     whose point risk is at most L (the start's own not counted; a node near the start no
@@ -205,34 +259,12 @@ def _lazy_bottleneck(gi, gj, here, lazy, flags):
     are monotone along a path, so the search stays exact). Without it, every node the
     bottleneck's level lets through ties, and the search floods the whole lattice at that
     level before it meets the goal; with it, it heads for the goal."""
-    xs, ys, means, covs, radius, reach, _, _, si, sj, escape2, risk, _, _ = lazy
+    si, sj, risk = lazy[8], lazy[9], lazy[11]
     nx, ny = risk.shape
     n = nx * ny
-    # A lower bound on the result, below which no node's risk matters (a level below it
-    # is as good as it): every path leaves the start's escape disk through the ring of the
-    # three nodes beyond it (a move spans less than three), so the result is at least the
-    # least risk on that ring when the goal lies beyond it, and at least the goal's risk.
-    least = -np.inf
-    outer = (math.sqrt(escape2) + 3.0) ** 2
-    if (gi - si) ** 2 + (gj - sj) ** 2 > outer:
-        ring = np.inf
-        span = int(math.sqrt(outer)) + 1
-        for a in range(max(0, si - span), min(nx, si + span + 1)):
-            for b in range(max(0, sj - span), min(ny, sj + span + 1)):
-                q = (a - si) * (a - si) + (b - sj) * (b - sj)
-                if escape2 < q <= outer:
-                    r = risk[a, b]
-                    if r != r:
-                        r = node_risk(xs[a], ys[b], means, covs, radius, reach, flags, True)
-                        risk[a, b] = r
-                    ring = min(ring, r)
-        r = risk[gi, gj]
-        if r != r:
-            r = node_risk(xs[gi], ys[gj], means, covs, radius, reach, flags, True)
-            risk[gi, gj] = r
-        least = max(ring, r)
-        if flags[0]:
-            return np.nan
+    least = _least_level(gi, gj, lazy, flags)
+    if least != least:
+        return np.nan
     level = np.full(n, np.inf)
     length = np.full(n, np.inf)  # the path length the level was reached by, in lattice spacings
     done = np.zeros(n, np.bool_)
@@ -256,19 +288,10 @@ def _lazy_bottleneck(gi, gj, here, lazy, flags):
             other = a * ny + b
             if done[other]:
                 continue
-            near = (a - si) * (a - si) + (b - sj) * (b - sj) <= escape2
-            r = risk[a, b]
-            c = reached
-            if r != r:
-                u = _upper(a, b, lazy)
-                if not ((near and u <= here) or u <= reached):
-                    r = node_risk(xs[a], ys[b], means, covs, radius, reach, flags, True)
-                    if flags[0]:
-                        return np.nan
-                    risk[a, b] = r
-            if r == r and not (near and r <= here):
-                c = max(reached, r)
-            g = length[node] + math.hypot(MOVES[m, 0], MOVES[m, 1])
+            c = _level_at(a, b, reached, here, lazy, flags)
+            if c != c:
+                return np.nan
+            g = length[node] + STEPS[m]
             if _before(c, g, level[other], length[other]):
                 level[other], length[other] = c, g
                 size = _push2(heap_a, heap_b, heap_n, size, c, g + math.hypot(a - gi, b - gj), other)

@@ -10,6 +10,7 @@ import warnings
 import numpy as np
 from scipy.stats import chi2
 
+from papf.core.angles import wrap_angle
 from papf.pipeline import metrics
 from papf.pipeline.episode import run_episode
 from papf.pipeline.scenarios import get_scenario
@@ -84,10 +85,6 @@ EVERY = 5  # sampled steps
 ITERATIONS = 8  # Gauss–Newton from the prior mean
 
 
-def _wrap(angle):
-    return (angle + np.pi) % (2 * np.pi) - np.pi
-
-
 def batch_map(mean, cov, poses, z, noise):
     """The MAP position from the prior N(mean, cov) and range–bearing detections ``z``
     (m, 2) taken from ``poses`` (m, 3), and its Laplace covariance."""
@@ -99,7 +96,7 @@ def batch_map(mean, cov, poses, z, noise):
         r2 = d[:, 0] ** 2 + d[:, 1] ** 2
         r = np.sqrt(r2)
         y_r = z[:, 0] - r
-        y_b = _wrap(z[:, 1] - (np.arctan2(d[:, 1], d[:, 0]) - poses[:, 2]))
+        y_b = wrap_angle(z[:, 1] - (np.arctan2(d[:, 1], d[:, 0]) - poses[:, 2]))
         hr = d / r[:, None]  # ∂r/∂x
         hb = np.stack([-d[:, 1], d[:, 0]], axis=1) / r2[:, None]  # ∂b/∂x
         info = prior_info + info_r * hr.T @ hr + info_b * hb.T @ hb
