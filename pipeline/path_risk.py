@@ -29,6 +29,7 @@ import numpy as np
 NODES = 1001
 _SPAN_SIGMAS = 8.0
 _BLOCK = 16  # path points per block of the line scan
+_SORT_IN_PLACE = 16  # a line's chains sorted by insertion up to this many, else by argsort
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -58,8 +59,9 @@ def _line_masses(px, py, radius, ys, cx, sx):
         block_high[j] = segment.max() + radius
     for k in range(ys.size):
         y = ys[k]
-        m = 0
-        open_chain = False
+        m = 0  # chains stored in lo, hi; the open one is (low, high) until it closes
+        chain = open_chain = False
+        low = high = 0.0
         for j in range(blocks):
             if y < block_low[j] or y > block_high[j]:
                 open_chain = False
@@ -72,23 +74,39 @@ def _line_masses(px, py, radius, ys, cx, sx):
                     continue
                 h = math.sqrt(h2)
                 a, b = px[i] - h, px[i] + h
-                if open_chain and a <= hi[m - 1] and b >= lo[m - 1]:
-                    lo[m - 1] = min(lo[m - 1], a)
-                    hi[m - 1] = max(hi[m - 1], b)
+                if open_chain and a <= high and b >= low:
+                    low = min(low, a)
+                    high = max(high, b)
                 else:
-                    lo[m] = a
-                    hi[m] = b
-                    m += 1
-                    open_chain = True
-        if m == 0:
+                    if chain:
+                        lo[m], hi[m] = low, high
+                        m += 1
+                    low, high = a, b
+                    chain = open_chain = True
+        if not chain:
             continue
-        order = np.argsort(lo[:m])
+        lo[m], hi[m] = low, high
+        m += 1
         mean = cx[k]
+        if m == 1:  # one chain: nothing to sort or merge
+            out[k] = _ndtr((hi[0] - mean) / sx) - _ndtr((lo[0] - mean) / sx)
+            continue
+        if m <= _SORT_IN_PLACE:  # a few chains: sorted by their low ends where they lie
+            for j in range(1, m):
+                a, b = lo[j], hi[j]
+                i = j - 1
+                while i >= 0 and lo[i] > a:
+                    lo[i + 1], hi[i + 1] = lo[i], hi[i]
+                    i -= 1
+                lo[i + 1], hi[i + 1] = a, b
+        else:
+            order = np.argsort(lo[:m])
+            lo[:m], hi[:m] = lo[:m][order], hi[:m][order]
         total = 0.0
         reach = -np.inf
         for j in range(m):
-            a = lo[order[j]]
-            b = hi[order[j]]
+            a = lo[j]
+            b = hi[j]
             start = a if a > reach else reach
             if b > start:
                 total += _ndtr((b - mean) / sx) - _ndtr((start - mean) / sx)

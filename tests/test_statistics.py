@@ -148,13 +148,14 @@ def test_the_prior_risk_of_a_path_matches_monte_carlo():
 
 def test_the_line_scan_that_skips_blocks_of_the_path_gives_the_plain_union():
     # paths that leave a line's band and come back (zig-zags, loops, a straight run),
-    # longer and shorter than a block, against every chord sorted and merged
+    # longer and shorter than a block, against every chord sorted and merged; the fast
+    # zig-zag leaves more chains on a line than are sorted in place (_SORT_IN_PLACE)
     from papf.pipeline.path_risk import _line_masses
     from references import union_line_masses
 
     rng = np.random.default_rng(21)
     t = np.linspace(0, 1, 700)
-    paths = [np.c_[30 * t, 8 * np.sin(12 * t)], np.c_[6 * np.cos(9 * t), 6 * np.sin(9 * t) + 2 * t],
+    paths = [np.c_[30 * t, 8 * np.sin(12 * t)], np.c_[30 * t, 8 * np.sin(90 * t)], np.c_[6 * np.cos(9 * t), 6 * np.sin(9 * t) + 2 * t],
              np.cumsum(rng.normal(0, 0.3, (300, 2)), 0), np.c_[30 * t[:40], 30 * t[:40]], np.array([[1.0, 2.0]])]
     for path in paths:
         for radius in (0.5, 2.0, 5.0):
