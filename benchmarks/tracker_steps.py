@@ -20,7 +20,7 @@ from papf.planning.planners import ProbabilisticAPF
 from papf.tracking import RangeBearingSensor, make_tracker
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from references import numpy_code_path  # noqa: E402
+from references import numpy_code_path, previous_ukf_callbacks  # noqa: E402
 from tracking_accuracy import BEFORE  # noqa: E402
 
 
@@ -106,7 +106,30 @@ def main():
                                                          lambda: step_time(name, n))
             print(f"  {name:<4s} {n:>3d} obstacles  NumPy path {numpy_path * 1e3:6.2f} ms, compiled {compiled * 1e3:6.2f} ms "
                   f"per step ({ratio:.2f} times faster, passes {lo:.2f}-{hi:.2f})")
+    print("the UKF beside the same filter with its callbacks before (the residual in NumPy for each sigma point, "
+          "F(dt) from the shared cache: tests/references.py previous_ukf_callbacks)")
+    for n in (3, 30):
+        def previous():
+            with previous_ukf_callbacks():
+                return step_time("ukf", n)
+
+        before, now, ratio, lo, hi = paired(previous, lambda: step_time("ukf", n))
+        print(f"  ukf  {n:>3d} obstacles  before {before * 1e3:6.2f} ms, now {now * 1e3:6.2f} ms per step "
+              f"({ratio:.2f} times faster, passes {lo:.2f}-{hi:.2f})")
     scenario = get_scenario("paper-case2")
+
+    def ukf_episode():
+        start = time.perf_counter()
+        run_episode(scenario, ProbabilisticAPF(), seed=0, tracker=make_tracker("ukf"))
+        return time.perf_counter() - start
+
+    def previous_ukf_episode():
+        with previous_ukf_callbacks():
+            return ukf_episode()
+
+    before, now, ratio, lo, hi = paired(previous_ukf_episode, ukf_episode, repeats=3)
+    print(f"case-2 PAPF episode, UKF in the loop: {now:.2f} s wall; with the callbacks before {before:.2f} s "
+          f"({ratio:.2f} times faster, passes {lo:.2f}-{hi:.2f})")
     best = float("inf")
     for _ in range(3):
         start = time.perf_counter()

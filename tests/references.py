@@ -509,3 +509,40 @@ def union_line_masses(px, py, radius, ys, cx, sx):
                 reach = b
         out[k] = total
     return out
+
+
+def numpy_residual(a, b):
+    """The UKF's bearing-wrapped residual in NumPy for every shape: the code path before
+    ``papf.tracking.measurements.measurement_residual`` took scalar arithmetic for the
+    (2,) rows that filterpy passes one sigma point at a time."""
+    from papf.core.angles import wrap_angle
+
+    d = np.array(a, float) - np.asarray(b, float)
+    d[..., 1] = wrap_angle(d[..., 1])
+    return d
+
+
+def previous_ukf_callbacks():
+    """A context manager under which every new UKF track uses the callbacks before the
+    speed-up: :func:`numpy_residual`, and F(dt) looked up in the shared cache for every
+    sigma point (``motion_matrices``) rather than kept by the filter."""
+    from contextlib import contextmanager
+
+    from papf.tracking import filters
+
+    @contextmanager
+    def previous():
+        init, fx = filters.UKFFilter.__init__, filters.UKFFilter._fx
+
+        def old_init(self, model, x0, P0, **kwargs):
+            init(self, model, x0, P0, **kwargs)
+            self.kf.residual_z = numpy_residual
+
+        filters.UKFFilter.__init__ = old_init
+        filters.UKFFilter._fx = lambda self, x, dt: filters.motion_matrices(self.model, dt)[0] @ x
+        try:
+            yield
+        finally:
+            filters.UKFFilter.__init__, filters.UKFFilter._fx = init, fx
+
+    return previous()

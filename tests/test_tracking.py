@@ -14,6 +14,7 @@ from papf.tracking.association import GNNAssociator
 from papf.tracking.filters import FILTERS, repair_covariance
 from papf.tracking.measurements import (
     converted_covariance,
+    measurement_residual,
     polar_to_cartesian,
     range_bearing,
     range_bearing_jacobian,
@@ -506,3 +507,32 @@ def test_the_default_model_follows_the_scenario_and_the_row_records_it():
     assert asked.summary["tracker_model"] == "static"
     oracle = run_episode(get_scenario("crossing"), ProbabilisticAPF(), seed=1, max_steps=30)
     assert oracle.summary["tracker_model"] == "prior"
+
+
+def test_the_scalar_residual_gives_the_bits_of_the_array_form():
+    # filterpy's UKF passes one (2,) sigma point at a time: the scalar path must wrap the
+    # bearing exactly as NumPy does, at ±π and its multiples too
+    from references import numpy_residual
+
+    rng = np.random.default_rng(8)
+    edges = [math.pi, -math.pi, 0.0, -0.0, 3 * math.pi, -3 * math.pi, 2 * math.pi, np.nextafter(math.pi, 4.0)]
+    bearings = np.concatenate([rng.uniform(-12.0, 12.0, 5000), rng.normal(0.0, 1e-12, 500), edges])
+    for b in bearings:
+        a, z = np.array([rng.uniform(0, 40), b]), np.array([rng.uniform(0, 40), rng.uniform(-4, 4)])
+        got, want = measurement_residual(a, z), numpy_residual(a, z)
+        assert got.dtype == want.dtype and got.shape == want.shape == (2,)
+        assert np.array_equal(got.view(np.int64), want.view(np.int64)), (a, z, got, want)
+    rows = rng.normal(0, 5, (7, 2))  # the array form for every other shape
+    assert np.array_equal(measurement_residual(rows, rows[0]), numpy_residual(rows, rows[0]))
+
+
+def test_the_ukf_with_its_callbacks_before_tracks_the_same_bits():
+    from references import previous_ukf_callbacks
+
+    scenario = get_scenario("crossing")
+    episodes = [run_episode(scenario, ProbabilisticAPF(), seed=3, tracker=make_tracker("ukf"), max_steps=150)]
+    with previous_ukf_callbacks():
+        episodes.append(run_episode(scenario, ProbabilisticAPF(), seed=3, tracker=make_tracker("ukf"), max_steps=150))
+    now, before = (e.steps for e in episodes)
+    assert now.equals(before)
+    assert episodes[0].summary["tracker_model"] == "constant-velocity"  # the motion model's F is used

@@ -231,8 +231,13 @@ class UKFFilter:
         self.kf.x = np.asarray(x0, float).reshape(n).copy()
         self.kf.P = np.array(P0, float)
 
+    _fx_dt = None
+
     def _fx(self, x, dt):
-        return motion_matrices(self.model, dt)[0] @ x
+        """F(dt) x for one sigma point (F kept for the step length last asked for)."""
+        if dt != self._fx_dt:
+            self._F, self._fx_dt = motion_matrices(self.model, dt)[0], dt
+        return self._F @ x
 
     @staticmethod
     def _hx(x, pose):

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from papf.core.angles import wrap_angle, wrap_scalar
+from papf.core.angles import TWO_PI, wrap_angle, wrap_scalar
 
 # Below this range the bearing of a point is undefined; Jacobians use it as a floor.
 MIN_RANGE = 0.05
@@ -98,7 +98,14 @@ def point_converted(z, R, pose) -> tuple[np.ndarray, np.ndarray]:
 
 def measurement_residual(a, b):
     """a − b for (r, b) rows, the bearing wrapped: shapes (2,) or (k, 2) (the UKF's
-    ``residual_z``, which it also applies to all sigma points at once)."""
+    ``residual_z``). filterpy calls it once per sigma point with two (2,) float arrays:
+    those take scalar arithmetic (the same operations as the array form, so the same
+    bits, without NumPy's cost per call)."""
+    if (type(a) is np.ndarray and type(b) is np.ndarray and a.shape == (2,) and b.shape == (2,)
+            and a.dtype == np.float64 and b.dtype == np.float64):
+        a0, a1 = a.tolist()
+        b0, b1 = b.tolist()
+        return np.array([a0 - b0, math.pi - (math.pi - (a1 - b1)) % TWO_PI])
     d = np.array(a, float) - np.asarray(b, float)
     d[..., 1] = wrap_angle(d[..., 1])
     return d
