@@ -524,9 +524,12 @@ def numpy_residual(a, b):
 
 def previous_ukf_callbacks():
     """A context manager under which every new UKF track uses the callbacks before the
-    speed-up: :func:`numpy_residual`, and F(dt) looked up in the shared cache for every
-    sigma point (``motion_matrices``) rather than kept by the filter."""
+    speed-up: :func:`numpy_residual`, F(dt) looked up in the shared cache for every
+    sigma point (``motion_matrices``) rather than kept by the filter, and SciPy's
+    Cholesky factor for the sigma points."""
     from contextlib import contextmanager
+
+    from scipy.linalg import cholesky
 
     from papf.tracking import filters
 
@@ -537,6 +540,7 @@ def previous_ukf_callbacks():
         def old_init(self, model, x0, P0, **kwargs):
             init(self, model, x0, P0, **kwargs)
             self.kf.residual_z = numpy_residual
+            self.kf.points_fn.sqrt = cholesky
 
         filters.UKFFilter.__init__ = old_init
         filters.UKFFilter._fx = lambda self, x, dt: filters.motion_matrices(self.model, dt)[0] @ x

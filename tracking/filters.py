@@ -15,6 +15,7 @@ needed; the cubature filter, which ignores ``z_mean_fn``, is not used.
 from __future__ import annotations
 
 import functools
+import math
 
 import numba
 import numpy as np
@@ -86,6 +87,26 @@ def repair_covariance(P: np.ndarray) -> tuple[np.ndarray, bool]:
     w, v = np.linalg.eigh(sym)
     floor = max(EIGENVALUE_FLOOR * max(w.max(), 0.0), EIGENVALUE_FLOOR)
     return (v * np.maximum(w, floor)) @ v.T, True
+
+
+def upper_cholesky(P: np.ndarray) -> np.ndarray:
+    """U with UᵀU = P, as ``scipy.linalg.cholesky`` (the UKF's sigma-point square root).
+    A (2, 2) float array takes scalar arithmetic in the order of LAPACK's unblocked
+    factorisation (u₀₁ = p₀₁ · (1/u₀₀), u₁₁ = √(p₁₁ − u₀₁²)), the same bits as the
+    OpenBLAS that NumPy and SciPy ship (tests/test_tracking.py), at a tenth of its cost per
+    call; every other shape, and a P that is not positive definite (whose error SciPy
+    names), goes to SciPy."""
+    if type(P) is np.ndarray and P.shape == (2, 2) and P.dtype == np.float64:
+        (a, b), (_, d) = P.tolist()
+        if a > 0.0 and math.isfinite(a):
+            u00 = math.sqrt(a)
+            u01 = b * (1.0 / u00)
+            rest = d - u01 * u01
+            if rest > 0.0 and math.isfinite(rest):
+                return np.array([[u00, u01], [0.0, math.sqrt(rest)]])
+    from scipy.linalg import cholesky
+
+    return cholesky(P)
 
 
 @numba.njit(cache=True)
@@ -225,7 +246,8 @@ class UKFFilter:
     def __init__(self, model, x0, P0, *, alpha=1.0, beta=2.0):
         self.model = model
         n = model.dim
-        points = _filterpy().MerweScaledSigmaPoints(n, alpha=alpha, beta=beta, kappa=max(3.0 - n, 0.0))
+        points = _filterpy().MerweScaledSigmaPoints(n, alpha=alpha, beta=beta, kappa=max(3.0 - n, 0.0),
+                                                    sqrt_method=upper_cholesky)
         self.kf = _filterpy().UnscentedKalmanFilter(dim_x=n, dim_z=2, dt=1.0, hx=self._hx, fx=self._fx, points=points,
                                         z_mean_fn=circular_mean, residual_z=measurement_residual)
         self.kf.x = np.asarray(x0, float).reshape(n).copy()
