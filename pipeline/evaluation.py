@@ -70,12 +70,14 @@ def tracking_metrics(rec, spans) -> dict:
         if lo >= end:
             continue
         if np.all(truth == truth[0]):  # a static world: one distance for the whole span
-            ospa_sum += (end - lo) * metrics.ospa(truth[0], means)
-            gospa_sum += (end - lo) * metrics.gospa(truth[0], means)
+            ospa, gospa = metrics.ospa_and_gospa(truth[0], means)
+            ospa_sum += (end - lo) * ospa
+            gospa_sum += (end - lo) * gospa
         else:
             for k in range(lo, end):
-                ospa_sum += metrics.ospa(rec.truth[k], means)
-                gospa_sum += metrics.gospa(rec.truth[k], means)
+                ospa, gospa = metrics.ospa_and_gospa(rec.truth[k], means)
+                ospa_sum += ospa
+                gospa_sum += gospa
     count = rec.rows - start
     return {"ospa_m": ospa_sum / count if count > 0 else float("nan"),
             "gospa_m": gospa_sum / count if count > 0 else float("nan"),

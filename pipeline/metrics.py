@@ -150,6 +150,18 @@ def gospa(truth: np.ndarray, means: np.ndarray, c: float = OSPA_CUTOFF, p: int =
     return float((total + c**p / 2 * abs(n - m)) ** (1.0 / p))
 
 
+def ospa_and_gospa(truth: np.ndarray, means: np.ndarray, c: float = OSPA_CUTOFF, p: int = OSPA_ORDER):
+    """(:func:`ospa`, :func:`gospa`) from one assignment: both minimise the same Σ min(d, c)^p
+    (GOSPA with α = 2 counts a pair beyond c as a miss and a false track, c^p/2 each: the
+    same cost), so the episode's metrics solve it once a span instead of twice."""
+    n, m = len(truth), len(means)
+    if n == 0 or m == 0:
+        return ospa(truth, means, c, p), gospa(truth, means, c, p)
+    total = _assignment_cost(truth, means, c, p)
+    return (float(((total + c**p * abs(n - m)) / max(n, m)) ** (1.0 / p)),
+            float((total + c**p / 2 * abs(n - m)) ** (1.0 / p)))
+
+
 def track_breaks(paired_ids: np.ndarray) -> int:
     """Times an obstacle's paired track changed identity: ``paired_ids`` (steps, n), the id
     of the confirmed track paired with each obstacle at each step (−1: none); a gap in

@@ -194,3 +194,23 @@ def test_a_prior_that_took_an_ambiguous_clutter_detection_stays_broad_enough_to_
             est = tracker.update(0.1 * k, pose, _scan([truth], pose, 0.1 * k))
         error[soft] = float(np.hypot(*(est.means[0] - truth)))
     assert error[True] < 0.5 * error[False]
+
+
+def test_ospa_and_gospa_by_hand_and_from_one_assignment():
+    from papf.pipeline.metrics import gospa, ospa, ospa_and_gospa
+
+    truth = np.array([[0.0, 0.0], [10.0, 0.0]])
+    # one estimate 3 m from the first obstacle, none near the second: c = 5, p = 2
+    means = np.array([[3.0, 0.0]])
+    assert ospa(truth, means) == pytest.approx(math.sqrt((9 + 25) / 2))
+    assert gospa(truth, means) == pytest.approx(math.sqrt(9 + 25 / 2))
+    # a pair beyond the cut-off costs c^p in OSPA, and a miss plus a false track in GOSPA
+    far = np.array([[3.0, 0.0], [10.0, 40.0]])
+    assert ospa(truth, far) == pytest.approx(math.sqrt((9 + 25) / 2))
+    assert gospa(truth, far) == pytest.approx(math.sqrt(9 + 25))
+    assert ospa(truth[:0], means[:0]) == 0.0 and ospa(truth, means[:0]) == 5.0
+    assert gospa(truth, means[:0]) == pytest.approx(math.sqrt(25 / 2 * 2))
+    rng = np.random.default_rng(4)
+    for _ in range(300):
+        t, m = rng.normal(0, 6, (rng.integers(0, 5), 2)), rng.normal(0, 6, (rng.integers(0, 5), 2))
+        assert ospa_and_gospa(t, m) == (ospa(t, m), gospa(t, m))
