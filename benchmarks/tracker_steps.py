@@ -3,6 +3,20 @@ obstacles, and one case-2 episode with the EKF in the loop.
 
 Run: ``make bench`` (or ``.venv/bin/python benchmarks/tracker_steps.py``). Prints the figures
 the README quotes.
+
+The profile (its last lines, :func:`profile_split`; 2026-12-18, 16:03, after the UKF's
+callbacks and square root were made scalar): of a case-2 PAPF episode with the EKF in the
+loop (1,500 steps, 1.65 s under the profiler, 1.02 s without it), filterpy's own calls
+take 28 %, our callbacks inside them 5 %, the filter wrappers around them 8 %, the
+association 13 %, the tracker's other bookkeeping (tentative tracks from clutter: 716
+filterpy filters made and dropped an episode) 16 %, the sensor 13 %, the planner 4 %, the
+summary row 9 % and the loop with its recording 5 %. With the UKF (3.07 s profiled):
+filterpy 41 %, our callbacks 15 %, wrappers 8 %, association 8 %, bookkeeping 10 %, sensor
+8 %, planner 2 %, row 5 %, loop 3 %. Timed alone (:func:`filterpy_floor`), filterpy's EKF
+update takes 37.8 µs and its predict 6.9 µs; the episode makes 4,231 updates and 6,655
+predicts: 0.21 s of filterpy. The speed issue's 0.25 s for the whole episode (sensor,
+association, planner and row included) is at filterpy's own floor, not reachable while its
+filter objects are the estimators.
 """
 
 from __future__ import annotations
@@ -66,6 +80,95 @@ def paired(first, second, repeats=7):
     return float(np.median(a)), float(np.median(b)), float(np.median(ratios)), float(ratios.min()), float(ratios.max())
 
 
+def _cumulative(stats, file_part, *names):
+    """Seconds under the profiler in the functions ``names`` of files whose path holds ``file_part``."""
+    return sum(v[3] for (path, _, fn), v in stats.stats.items() if file_part in path and fn in names)
+
+
+def profile_split(tracker):
+    """Where a case-2 PAPF episode with ``tracker`` in the loop spends its time, from
+    cProfile's cumulative times (the profiler's overhead inflates Python calls, so the
+    shares, not the seconds, are the figure): filterpy's own calls, our callbacks inside
+    them (Jacobian, h(x), residuals, F(dt) x, the sigma points' square root), the filter
+    wrappers around them (covariance settling, the PDA mixture, NIS), the association
+    (gating, assignment, weights, view probabilities), the rest of the tracker's
+    bookkeeping, the sensor, the planner, the episode's summary row, and the loop with its
+    recording."""
+    import cProfile
+    import pstats
+
+    scenario = get_scenario("paper-case2")
+    run_episode(scenario, ProbabilisticAPF(), seed=0, tracker=make_tracker(tracker))
+    profiler = cProfile.Profile()
+    profiler.enable()
+    run_episode(scenario, ProbabilisticAPF(), seed=0, tracker=make_tracker(tracker))
+    profiler.disable()
+    stats = pstats.Stats(profiler)
+    total = _cumulative(stats, "pipeline/episode.py", "run_episode")
+    filterpy = _cumulative(stats, "filterpy/kalman/" + ("EKF.py" if tracker == "ekf" else "UKF.py"),
+                           "update", "predict", "__init__")
+    callbacks = _cumulative(stats, "tracking/", "_position_jacobian", "_position_measurement", "_wrapped_residual",
+                            "_fx", "_hx", "measurement_residual", "circular_mean", "upper_cholesky")
+    wrappers = _cumulative(stats, "tracking/filters.py", "update", "predict", "__init__")
+    tracker_all = _cumulative(stats, "tracking/trackers.py", "update")
+    association = (_cumulative(stats, "tracking/association.py", "associate_gated")
+                   + _cumulative(stats, "tracking/gating.py", "association_weights", "surely_in_view")
+                   + _cumulative(stats, "tracking/sensors.py", "view_probability", "clutter_density"))
+    sensor = _cumulative(stats, "tracking/sensors.py", "measure")
+    planner = _cumulative(stats, "planning/planners.py", "command")
+    row = _cumulative(stats, "pipeline/evaluation.py", "summary", "step_arrays", "paired_spans")
+    parts = [("filterpy's own calls", filterpy - callbacks), ("our callbacks inside them", callbacks),
+             ("the filter wrappers around them", wrappers - filterpy), ("association", association),
+             ("the tracker's other bookkeeping", tracker_all - wrappers - association), ("sensor", sensor),
+             ("planner", planner), ("summary row", row),
+             ("the loop and its recording", total - tracker_all - sensor - planner - row)]
+    started = _calls(stats, "tracking/trackers.py", "_spawn") - len(scenario.obstacles)  # less the priors' tracks
+    print(f"  {tracker}: {total:.2f} s under the profiler; " + ", ".join(f"{label} {seconds / total:.0%}"
+                                                                      for label, seconds in parts)
+          + f"; {started:,} tracks started from detections")
+
+
+def _calls(stats, file_part, name):
+    return sum(v[1] for (path, _, fn), v in stats.stats.items() if file_part in path and fn == name)
+
+
+def filterpy_floor():
+    """Seconds of one filterpy EKF update (a range/bearing detection, our callbacks) and one
+    predict of a static 2-D track, timed alone (best of 5 passes of 5,000 calls), and the
+    counts of both in the case-2 episode: the part of the episode no overhead work removes."""
+    import cProfile
+    import pstats
+    import timeit
+
+    from papf.tracking import filters
+    from papf.tracking.models import StaticModel
+
+    track = filters.EKFFilter(StaticModel(), [10.0, 5.0], np.diag([1.0, 0.8]))
+    kf, pose, R = track.kf, np.array([0.0, 0.0, 0.3]), np.diag([0.25, math.radians(2.0) ** 2])
+    x0, P0, z = kf.x.copy(), kf.P.copy(), np.array([[11.1], [0.15]])
+
+    def update():
+        kf.x, kf.P = x0, P0
+        kf.update(z, filters._position_jacobian, filters._position_measurement, R=R, args=(pose, 2),
+                  hx_args=(pose,), residual=filters._wrapped_residual)
+
+    def reset():
+        kf.x, kf.P = x0, P0
+
+    calls = 5000
+    one_update = (min(timeit.repeat(update, number=calls, repeat=5)) - min(timeit.repeat(reset, number=calls, repeat=5))) / calls
+    one_predict = min(timeit.repeat(lambda: track.predict(0.1), number=calls, repeat=5)) / calls
+    profiler = cProfile.Profile()
+    profiler.enable()
+    run_episode(get_scenario("paper-case2"), ProbabilisticAPF(), seed=0, tracker=make_tracker("ekf"))
+    profiler.disable()
+    stats = pstats.Stats(profiler)
+    updates, predicts = _calls(stats, "filterpy/kalman/EKF.py", "update"), _calls(stats, "filterpy/kalman/EKF.py", "predict")
+    print(f"  filterpy's EKF alone: update {one_update * 1e6:.1f} us, predict (with our F, Q) {one_predict * 1e6:.1f} us; "
+          f"the case-2 episode makes {updates:,} updates and {predicts:,} predicts: "
+          f"{(updates * one_update + predicts * one_predict):.2f} s of filterpy")
+
+
 def main():
     print("tracker step (predict all tracks, GNN association, updates), default sensor")
     for name in ("ekf", "ukf"):
@@ -107,6 +210,7 @@ def main():
             print(f"  {name:<4s} {n:>3d} obstacles  NumPy path {numpy_path * 1e3:6.2f} ms, compiled {compiled * 1e3:6.2f} ms "
                   f"per step ({ratio:.2f} times faster, passes {lo:.2f}-{hi:.2f})")
     print("the UKF beside the same filter with its callbacks before (the residual in NumPy for each sigma point, "
+          "SciPy's Cholesky factor for the sigma points, "
           "F(dt) from the shared cache: tests/references.py previous_ukf_callbacks)")
     for n in (3, 30):
         def previous():
@@ -137,6 +241,10 @@ def main():
         best = min(best, time.perf_counter() - start)
     print(f"case-2 PAPF episode, EKF in the loop: {best:.2f} s wall ({episode.summary['steps']} steps, "
           f"outcome {episode.summary['outcome']})")
+    print("where the case-2 episode's time goes (cProfile, cumulative)")
+    for name in ("ekf", "ukf"):
+        profile_split(name)
+    filterpy_floor()
 
 
 if __name__ == "__main__":
