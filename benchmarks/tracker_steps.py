@@ -34,7 +34,7 @@ from papf.planning.planners import ProbabilisticAPF
 from papf.tracking import RangeBearingSensor, make_tracker
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from references import numpy_code_path, previous_ukf_callbacks  # noqa: E402
+from references import numpy_code_path, numpy_measure, previous_ukf_callbacks  # noqa: E402
 from tracking_accuracy import BEFORE  # noqa: E402
 
 
@@ -169,6 +169,42 @@ def filterpy_floor():
           f"{(updates * one_update + predicts * one_predict):.2f} s of filterpy")
 
 
+def sensor_beside_numpy():
+    """The default sensor's scan of three obstacles, and the case-2 EKF episode, beside the
+    same with the scan made in NumPy (tests/references.py numpy_measure: the code path
+    before its geometry was compiled), in turn."""
+    from papf.tracking.sensors import RangeBearingSensor as Sensor
+
+    compiled = Sensor.measure
+    truth, pose = np.array([[10.0, 10.0], [20.0, 15.0], [25.0, 30.0]]), np.array([5.0, 5.0, 0.3])
+
+    def with_numpy(fn):
+        Sensor.measure = lambda self, t, p, x, rng: numpy_measure(self, t, p, x, rng)
+        try:
+            return fn()
+        finally:
+            Sensor.measure = compiled
+
+    def scans():
+        sensor, rng = Sensor(), np.random.default_rng(0)
+        start = time.perf_counter()
+        for _ in range(5000):
+            sensor.measure(0.0, pose, truth, rng)
+        return (time.perf_counter() - start) / 5000
+
+    def episode():
+        start = time.perf_counter()
+        run_episode(get_scenario("paper-case2"), ProbabilisticAPF(), seed=0, tracker=make_tracker("ekf"))
+        return time.perf_counter() - start
+
+    before, now, ratio, lo, hi = paired(lambda: with_numpy(scans), scans)
+    print(f"the sensor's scan, 3 obstacles: {now * 1e6:.1f} us, in NumPy {before * 1e6:.1f} us "
+          f"({ratio:.2f} times faster, passes {lo:.2f}-{hi:.2f})")
+    before, now, ratio, lo, hi = paired(lambda: with_numpy(episode), episode, repeats=3)
+    print(f"case-2 PAPF episode, EKF in the loop: {now:.2f} s wall; with the scan in NumPy {before:.2f} s "
+          f"({ratio:.2f} times faster, passes {lo:.2f}-{hi:.2f})")
+
+
 def main():
     print("tracker step (predict all tracks, GNN association, updates), default sensor")
     for name in ("ekf", "ukf"):
@@ -241,6 +277,7 @@ def main():
         best = min(best, time.perf_counter() - start)
     print(f"case-2 PAPF episode, EKF in the loop: {best:.2f} s wall ({episode.summary['steps']} steps, "
           f"outcome {episode.summary['outcome']})")
+    sensor_beside_numpy()
     print("where the case-2 episode's time goes (cProfile, cumulative)")
     for name in ("ekf", "ukf"):
         profile_split(name)

@@ -550,3 +550,27 @@ def previous_ukf_callbacks():
             filters.UKFFilter.__init__, filters.UKFFilter._fx = init, fx
 
     return previous()
+
+
+def numpy_measure(sensor, time, pose, truth, rng):
+    """``RangeBearingSensor.measure`` in NumPy, the code path before its geometry was
+    compiled: the same draws in the same order, the scan from array operations."""
+    from papf.core.angles import wrap_angle
+    from papf.tracking.measurements import range_bearing
+    from papf.tracking.sensors import Scan
+
+    pose = np.asarray(pose, float)
+    truth = np.asarray(truth, float).reshape(-1, 2)
+    r, b = range_bearing(truth, pose).T
+    half_fov = 0.5 * sensor.field_of_view
+    visible = (r <= sensor.max_range) & (np.abs(b) <= half_fov)
+    detected = visible & (rng.random(truth.shape[0]) < sensor.detection_probability)
+    idx = np.flatnonzero(detected)
+    noise = rng.standard_normal((idx.size, 2)) * [sensor.sigma_range, sensor.sigma_bearing]
+    z = np.stack([np.abs(r[idx] + noise[:, 0]), wrap_angle(b[idx] + noise[:, 1])], axis=-1)
+    n_clutter = rng.poisson(sensor.clutter_rate)
+    clutter = np.stack([sensor.max_range * np.sqrt(rng.random(n_clutter)),
+                        rng.uniform(-half_fov, half_fov, n_clutter)], axis=-1)
+    return Scan(time, np.concatenate([z, clutter]).reshape(-1, 2), sensor.noise, pose,
+                np.concatenate([idx, np.full(n_clutter, -1)]).astype(int),
+                sensor.max_range, sensor.field_of_view, sensor.detection_probability, sensor.clutter_rate)

@@ -559,3 +559,23 @@ def test_the_ukf_with_its_callbacks_before_tracks_the_same_bits(case):
     assert now.equals(before)
     model = "constant-velocity" if case == "crossing" else "static"
     assert episodes[0].summary["tracker_model"] == model
+
+
+def test_the_compiled_sensor_gives_the_scans_of_the_numpy_one():
+    # the same draws in the same order and the same bits: fields of view, clutter, low
+    # P_d, short range, no obstacles, obstacles behind and at the edge of the view
+    from references import numpy_measure
+
+    world = np.random.default_rng(13)
+    for params in ({}, {"field_of_view": math.radians(120)}, {"clutter_rate": 3.0, "detection_probability": 0.5},
+                   {"max_range": 10.0, "sigma_range": 2.0}):
+        sensor = RangeBearingSensor(**params)
+        ours, theirs = np.random.default_rng(5), np.random.default_rng(5)
+        for k in range(500):
+            truth = world.normal(0, 20, (world.integers(0, 6), 2))
+            pose = np.array([*world.normal(0, 5, 2), world.uniform(-4, 4)])
+            a, b = sensor.measure(0.1 * k, pose, truth, ours), numpy_measure(sensor, 0.1 * k, pose, truth, theirs)
+            assert a.z.shape == b.z.shape and np.array_equal(a.z.view(np.int64), b.z.view(np.int64))
+            assert a.origin.dtype == b.origin.dtype and np.array_equal(a.origin, b.origin)
+            assert np.array_equal(a.R, b.R) and np.array_equal(a.pose, b.pose)
+        assert ours.bit_generator.state == theirs.bit_generator.state

@@ -5,13 +5,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from papf.core.angles import wrap_angle
 from papf.core.sensor import Sensor
 from papf.core.validation import check_positive
 from papf.tracking.gating import view_probabilities
-from papf.tracking.measurements import range_bearing
 
 
 @dataclass(frozen=True, eq=False)
@@ -150,19 +150,63 @@ class RangeBearingSensor(Sensor):
         return step % int(self.scan_period) == 0
 
     def measure(self, time: float, pose, truth, rng: np.random.Generator) -> Scan:
-        """A scan of the true obstacle positions ``truth`` (n, 2) from ``pose``."""
+        """A scan of the true obstacle positions ``truth`` (n, 2) from ``pose``: each obstacle
+        in view detected with probability P_d, its range and bearing with Gaussian noise
+        (the range's magnitude, the bearing wrapped), then Poisson clutter uniform over the
+        area in view. The geometry is compiled (:func:`_in_view` and :func:`_detections`:
+        the operations of :func:`papf.tracking.measurements.range_bearing` and NumPy's, so
+        the same bits); the draws are the generator's, in the same order."""
         pose = np.asarray(pose, float)
-        truth = np.asarray(truth, float).reshape(-1, 2)
-        r, b = range_bearing(truth, pose).T
+        truth = np.ascontiguousarray(np.asarray(truth, float).reshape(-1, 2))
         half_fov = 0.5 * self.field_of_view
-        visible = (r <= self.max_range) & (np.abs(b) <= half_fov)
+        r, b, visible = _in_view(truth, float(pose[0]), float(pose[1]), float(pose[2]), float(self.max_range),
+                                 half_fov)
         detected = visible & (rng.random(truth.shape[0]) < self.detection_probability)
-        idx = np.flatnonzero(detected)
-        noise = rng.standard_normal((idx.size, 2)) * [self.sigma_range, self.sigma_bearing]
-        z = np.stack([np.abs(r[idx] + noise[:, 0]), wrap_angle(b[idx] + noise[:, 1])], axis=-1)
+        noise = rng.standard_normal((int(np.count_nonzero(detected)), 2))
         n_clutter = rng.poisson(self.clutter_rate)
-        clutter = np.stack([self.max_range * np.sqrt(rng.random(n_clutter)),
-                            rng.uniform(-half_fov, half_fov, n_clutter)], axis=-1)
-        return Scan(time, np.concatenate([z, clutter]).reshape(-1, 2), self.noise, pose,
-                    np.concatenate([idx, np.full(n_clutter, -1)]).astype(int),
+        clutter_range, clutter_bearing = rng.random(n_clutter), rng.uniform(-half_fov, half_fov, n_clutter)
+        z, origin = _detections(r, b, detected, noise, float(self.sigma_range), float(self.sigma_bearing),
+                                clutter_range, clutter_bearing, float(self.max_range))
+        return Scan(time, z, self.noise, pose, origin,
                     self.max_range, self.field_of_view, self.detection_probability, self.clutter_rate)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _in_view(truth, x, y, heading, max_range, half_fov):
+    """(r, b, visible) of each true position (n, 2) seen from (x, y, heading): h(x) of
+    :func:`papf.tracking.measurements.range_bearing` and whether it lies within the range
+    and the field of view."""
+    n = truth.shape[0]
+    r, b = np.empty(n), np.empty(n)
+    visible = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        dx, dy = truth[i, 0] - x, truth[i, 1] - y
+        r[i] = np.hypot(dx, dy)
+        b[i] = np.pi - (np.pi - (np.arctan2(dy, dx) - heading)) % (2.0 * np.pi)
+        visible[i] = r[i] <= max_range and abs(b[i]) <= half_fov
+    return r, b, visible
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _detections(r, b, detected, noise, sigma_range, sigma_bearing, clutter_range, clutter_bearing, max_range):
+    """(z (m, 2), origin (m,)): the detected obstacles' (|r + σ_r n₀|, wrap(b + σ_b n₁)) in
+    index order with their indices, then the clutter (R_max √u, its bearing) with −1."""
+    count = 0
+    for i in range(detected.shape[0]):
+        if detected[i]:
+            count += 1
+    m = count + clutter_range.shape[0]
+    z = np.empty((m, 2))
+    origin = np.empty(m, dtype=np.int64)
+    j = 0
+    for i in range(detected.shape[0]):
+        if detected[i]:
+            z[j, 0] = abs(r[i] + noise[j, 0] * sigma_range)
+            z[j, 1] = np.pi - (np.pi - (b[i] + noise[j, 1] * sigma_bearing)) % (2.0 * np.pi)
+            origin[j] = i
+            j += 1
+    for k in range(clutter_range.shape[0]):
+        z[count + k, 0] = max_range * np.sqrt(clutter_range[k])
+        z[count + k, 1] = clutter_bearing[k]
+        origin[count + k] = -1
+    return z, origin
