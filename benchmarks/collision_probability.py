@@ -17,6 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from papf.pipeline import get_scenario, run_episode  # noqa: E402
 from papf.planning import collision_probability  # noqa: E402
+from papf.planning.collision import _prepare, _probability  # noqa: E402
 from papf.planning.general import probability_of_all  # noqa: E402
 from papf.planning.planners import ProbabilisticAPF  # noqa: E402
 from papf.planning.registry import make_planner  # noqa: E402
@@ -176,8 +177,18 @@ def main():
     rel = means - np.array([6.0, 7.0])
     calls = 20_000
     collision_probability(rel, covs, 5.0)
-    seconds = best_of(lambda: [collision_probability(rel, covs, 5.0) for _ in range(calls)], repeat=3)
-    print(f"{'one call, 3 obstacles':<34s} {seconds / calls * 1e6:12.1f} us per call")
+
+    def two_calls():  # the code path before the flat batch's one compiled call: checks, then the kernel
+        shape, mu, cov, radius = _prepare(rel, covs, 5.0)
+        return _probability(mu, cov, radius, False).reshape(shape)
+
+    assert np.array_equal(two_calls(), collision_probability(rel, covs, 5.0))
+    one, two = [], []
+    for _ in range(3):  # in turn
+        one.append(best_of(lambda: [collision_probability(rel, covs, 5.0) for _ in range(calls)], repeat=1))
+        two.append(best_of(lambda: [two_calls() for _ in range(calls)], repeat=1))
+    print(f"{'one call, 3 obstacles':<34s} {min(one) / calls * 1e6:12.1f} us per call (checks and kernel in two calls, "
+          f"the code path before: {min(two) / calls * 1e6:.1f} us, {min(two) / min(one):.2f}x)")
 
     # oracle episodes of case 2, the row included (the per-step table is not made, as in a
     # grid that keeps no steps); the PAPF beside the same planner on the NumPy step it had

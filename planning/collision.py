@@ -92,6 +92,28 @@ def _gradient_kernel(mu, cov, radius, out):
     return 0, -1
 
 
+@numba.njit(cache=True)
+def _checked_probability_kernel(mu, cov, radius, complement, out):
+    """The defect of a flat batch (:func:`papf.planning.validation._batch_defect`), then
+    :func:`_probability_kernel`, in one compiled call: (argument, code, index) as
+    :func:`_risk_kernel` reports them, or (−1, 0, −1)."""
+    argument, code, index = _batch_defect(mu, cov, radius)
+    if argument >= 0:
+        return argument, code, index
+    code, index = _probability_kernel(mu, cov, radius, complement, out)
+    if code:
+        return 3, code, index
+    return -1, 0, -1
+
+
+@numba.njit(cache=True)
+def _one_radius_probability_kernel(mu, cov, r, complement, out):
+    """:func:`_checked_probability_kernel` with one radius ``r`` for every case."""
+    radius = np.empty(mu.shape[0])
+    radius[:] = r
+    return _checked_probability_kernel(mu, cov, radius, complement, out)
+
+
 def _probability(mu, cov, radius, complement):
     """p (or q) for flat validated inputs (n, 2), (n, 2, 2), (n,)."""
     value = np.empty(radius.shape[0])
@@ -189,8 +211,9 @@ def _flat_batch(mu_rel, cov, radius) -> bool:
 
 
 def _raise_defect(argument, code, index, mu, cov, radius):
-    """The ValueError of a defect or an uncertified case the planner kernels reported."""
-    radii = np.full(mu.shape[0], float(radius))
+    """The ValueError of a defect or an uncertified case the planner kernels reported
+    (``radius`` one number, or one per case)."""
+    radii = np.full(mu.shape[0], float(radius)) if np.isscalar(radius) else np.asarray(radius, float)
     if argument == 3:
         _raise_outside(code, index, mu, cov, radii)
     check_batch(mu, cov, radii)  # names the defect
@@ -262,6 +285,17 @@ def collision_probability(mu_rel, cov, radius, *, complement: bool = False):
     Tam & Anh, eq. (8)–(12). Relative error <= 1e-9 for 1e-12 <= p <= 1 − 1e-9, condition
     numbers up to 1e4, radius 0.01σ to 100σ (tests/test_collision_accuracy.py).
     """
+    if _flat_batch(mu_rel, cov, radius):  # (n, 2), (n, 2, 2), one radius or (n,): one compiled call
+        mu, cov = np.ascontiguousarray(mu_rel), np.ascontiguousarray(cov)
+        out = np.empty(mu.shape[0])
+        if np.isscalar(radius):
+            argument, code, index = _one_radius_probability_kernel(mu, cov, float(radius), complement, out)
+        else:
+            radius = np.ascontiguousarray(radius)
+            argument, code, index = _checked_probability_kernel(mu, cov, radius, complement, out)
+        if argument >= 0:
+            _raise_defect(argument, code, index, mu, cov, radius)
+        return out
     shape, mu, cov, radius = _prepare(mu_rel, cov, radius)
     return _probability(mu, cov, radius, complement).reshape(shape)
 
