@@ -120,6 +120,23 @@ def beside_peers(label, mu, cov, radius):
           f"(papf {rate['papf'] / rate['previous']:.2f}x)")
 
 
+def split_by_method(label, mu, cov, radius):
+    """The share of a batch that the ray rule certifies, and papf's time per case on that
+    part and on the rest (the general method), each timed as a batch of its own."""
+    from papf.planning import rays
+    from papf.planning.collision import _prepare
+
+    _, m, c, r = _prepare(mu, cov, radius)
+    out, certified = np.empty(len(r)), np.empty(len(r), bool)
+    rays.probability(m, c, r, False, out, certified)
+    per_case = {}
+    for part, rows in (("ray rule", np.flatnonzero(certified)), ("general method", np.flatnonzero(~certified))):
+        args = (m[rows], c[rows], r[rows])
+        per_case[part] = best_of(lambda: collision_probability(*args), repeat=3) / max(len(rows), 1)
+    print(f"{label:<34s} {certified.mean():12.0%} certified by the ray rule at {per_case['ray rule'] * 1e6:.2f} us a case; "
+          f"the rest by the general method at {per_case['general method'] * 1e6:.2f} us a case")
+
+
 def three_obstacle_calls(label, mu, cov, radius, calls=2000):
     """One call with three cases (consecutive triples of the batch, each radius its own),
     papf beside the plain chord quadrature on the same triple [µs]."""
@@ -154,6 +171,8 @@ def main():
     beside_peers("planner cases", *planner)
     beside_peers("elongated (cond <= 1e3, R 0.3-100 s)", *elongated)
     beside_peers("accuracy domain (hard cases)", *domain)
+    split_by_method("elongated, by method", *elongated)
+    split_by_method("accuracy domain, by method", *domain)
     three_obstacle_calls("elongated", *(a[:6000] for a in elongated))
     three_obstacle_calls("accuracy domain", *(a[:6000] for a in domain))
     tracked = tracked_cases(rng, 20_000)
