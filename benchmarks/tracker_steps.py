@@ -4,19 +4,20 @@ obstacles, and one case-2 episode with the EKF in the loop.
 Run: ``make bench`` (or ``.venv/bin/python benchmarks/tracker_steps.py``). Prints the figures
 the README quotes.
 
-The profile (its last lines, :func:`profile_split`; 2026-12-18, 16:03, after the UKF's
-callbacks and square root were made scalar): of a case-2 PAPF episode with the EKF in the
-loop (1,500 steps, 1.65 s under the profiler, 1.02 s without it), filterpy's own calls
-take 28 %, our callbacks inside them 5 %, the filter wrappers around them 8 %, the
-association 13 %, the tracker's other bookkeeping (tentative tracks from clutter: 716
-filterpy filters made and dropped an episode) 16 %, the sensor 13 %, the planner 4 %, the
-summary row 9 % and the loop with its recording 5 %. With the UKF (3.07 s profiled):
-filterpy 41 %, our callbacks 15 %, wrappers 8 %, association 8 %, bookkeeping 10 %, sensor
-8 %, planner 2 %, row 5 %, loop 3 %. Timed alone (:func:`filterpy_floor`), filterpy's EKF
-update takes 37.8 µs and its predict 6.9 µs; the episode makes 4,231 updates and 6,655
-predicts: 0.21 s of filterpy. The speed issue's 0.25 s for the whole episode (sensor,
-association, planner and row included) is at filterpy's own floor, not reachable while its
-filter objects are the estimators.
+The profile (its last lines, :func:`profile_split`; 2026-12-18, 16:25, after the UKF's
+callbacks and square root and the sensor's geometry were compiled or made scalar): of a
+case-2 PAPF episode with the EKF in the loop (1,500 steps, 1.48 s under the profiler,
+0.91 s without it), filterpy's own calls take 30 %, our callbacks inside them 5 %, the
+filter wrappers around them 9 %, the association 14 %, the tracker's other bookkeeping
+(tentative tracks from clutter: 716 filterpy filters made and dropped an episode) 17 %,
+the sensor 6 %, the planner 4 %, the summary row 10 % and the loop with its recording 5 %.
+With the UKF (2.86 s profiled, 1.73 s without): filterpy 44 %, our callbacks 16 %,
+wrappers 9 %, association 8 %, bookkeeping 10 %, sensor 3 %, planner 2 %, row 5 %, loop
+3 %. Timed alone (:func:`filterpy_floor`), filterpy's EKF update takes 38.9 µs and its
+predict 6.9 µs; the episode makes 4,231 updates and 6,655 predicts: 0.21 s of filterpy.
+The speed issue's 0.25 s for the whole episode (sensor, association, planner and row
+included) is at filterpy's own floor, not reachable while its filter objects are the
+estimators.
 """
 
 from __future__ import annotations
