@@ -174,3 +174,29 @@ def test_bad_entry_in_a_batch_is_located():
     cov[2] = PRINTED_O3
     with pytest.raises(ValueError, match=r"first at batch index \(2,\)"):
         collision_probability(np.zeros((3, 2)), cov, 1.0)
+
+
+@pytest.mark.parametrize("radius_kind", ["scalar", "per case"])
+def test_a_flat_batch_names_each_defect_as_its_checks_did(radius_kind):
+    # (n, 2), (n, 2, 2) with one radius or (n,) radii is checked and computed in one
+    # compiled call; each defect gets the message of the checks, then the kernel, that it
+    # took before (_prepare, then _probability)
+    from papf.planning.collision import _prepare, _probability
+
+    good_mu, good_cov = np.array([[1.0, 2.0], [3.0, 1.0], [0.5, 0.0]]), np.tile(np.eye(2), (3, 1, 1))
+    defects = [("mu", (1, 0), np.nan), ("cov", (2, 0, 1), 0.3), ("cov", (1, slice(None), slice(None)), [[1.0, 2.0], [2.0, 1.0]]),
+               ("cov", (0, 1, 1), np.inf), ("radius", 2, -1.0), ("radius", 1, np.nan), ("radius", 0, 0.0),
+               ("cov", (2, slice(None), slice(None)), [[1e-12, 0.0], [0.0, 1.0]])]  # beyond the certified span
+    for which, where, value in defects:
+        if radius_kind == "scalar" and which == "radius" and where != 0:
+            continue
+        mu, cov, radius = good_mu.copy(), good_cov.copy(), np.full(3, 1.0)
+        {"mu": mu, "cov": cov, "radius": radius}[which][where] = value
+        r = float(radius[0]) if radius_kind == "scalar" else radius
+        with pytest.raises(ValueError) as now:
+            collision_probability(mu, cov, r)
+        with pytest.raises(ValueError) as before:
+            _probability(*_prepare(mu, cov, r)[1:], False)
+        assert str(now.value) == str(before.value), (which, where)
+    got = collision_probability(good_mu, good_cov, 1.0)
+    assert np.array_equal(got, _probability(*_prepare(good_mu, good_cov, 1.0)[1:], False))
