@@ -12,6 +12,7 @@ from __future__ import annotations
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import dask
@@ -33,9 +34,10 @@ run = {{ max_steps = 40 }}
 
 
 def best(replicates, *backend, repeat=3):
-    """Best of ``repeat`` runs (timings on this machine vary by 10 % from run to run)."""
+    """Best of ``repeat`` runs (timings on this machine vary by 10 % from run to run):
+    (runs/s on the runner's clock, peak MiB, runs/s over the whole command)."""
     results = [run(replicates, *backend) for _ in range(repeat)]
-    return max(r[0] for r in results), max(r[1] for r in results)
+    return max(r[0] for r in results), max(r[1] for r in results), max(r[2] for r in results)
 
 
 def run(replicates, *backend):
@@ -44,15 +46,19 @@ def run(replicates, *backend):
         spec.write_text(SPEC.format(replicates=replicates))
         code = ("import resource, sys; from papf.experiments.cli import main; rc = main(sys.argv[1:]); "
                 "print('maxrss', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss); sys.exit(rc)")
+        start = time.perf_counter()
         done = subprocess.run([sys.executable, "-c", code, "grid", "run", str(spec), "--out", str(Path(folder) / "out"),
                                "--quiet", *backend], capture_output=True, text=True)
+        whole = time.perf_counter() - start
         if done.returncode:
             raise SystemExit(done.stderr)
         # the runner's own clock: from the first task submitted to the last shard written
-        # (the workers' start-up included, the interpreter's and the cluster's not)
+        # (the workers' start-up included, the interpreter's and the cluster's not); and
+        # the whole command's, the interpreter, the imports and a local cluster's start-up
+        # included
         seconds = float(done.stdout.split(" skipped in ")[1].split(" s;")[0])
         rss = int(done.stdout.split("maxrss")[-1])
-        return 10 * replicates / seconds, rss / 1024
+        return 10 * replicates / seconds, rss / 1024, 10 * replicates / whole
 
 
 BURN = "import time; t = time.perf_counter(); s = 0\nfor i in range(10_000_000): s += i\nprint(time.perf_counter() - t)"
@@ -90,15 +96,17 @@ def main():
     ceiling = machine_ceiling()
     print(f"this machine: two independent CPU-bound processes together do {ceiling:.2f}x the work of one")
     print(f"grid of {10 * replicates:,} short runs (oracle, 40 steps each)")
-    one, _ = best(replicates, "--workers", "1")
-    two, rss_big = best(replicates, "--workers", "2")
-    on_dask, _ = best(replicates, "--dask", "local")
-    print(f"  1 worker      {one:8.0f} runs/s")
-    print(f"  2 workers     {two:8.0f} runs/s   ({two / one:.2f}x one worker; {two / one / ceiling:.0%} of the machine's ceiling)")
+    one, _, one_whole = best(replicates, "--workers", "1")
+    two, rss_big, two_whole = best(replicates, "--workers", "2")
+    on_dask, _, dask_whole = best(replicates, "--dask", "local")
+    print(f"  1 worker      {one:8.0f} runs/s   (the whole command {one_whole:.0f} runs/s)")
+    print(f"  2 workers     {two:8.0f} runs/s   ({two / one:.2f}x one worker; {two / one / ceiling:.0%} of the machine's ceiling; "
+          f"the whole command {two_whole / one_whole:.2f}x)")
     print(f"  Dask local    {on_dask:8.0f} runs/s   ({on_dask / one:.2f}x one worker; {on_dask / one / ceiling:.0%} of the "
-          f"ceiling; {on_dask / two:.2f}x the pool)")
+          f"ceiling; {on_dask / two:.2f}x the pool; the whole command, the cluster's start-up included, "
+          f"{dask_whole / one_whole:.2f}x)")
     print(dask_settings(replicates))
-    _, rss_small = run(replicates // 5, "--workers", "2")
+    _, rss_small, _ = run(replicates // 5, "--workers", "2")
     print(f"  runner peak memory: {rss_small:.0f} MiB for {2 * replicates:,} runs, {rss_big:.0f} MiB for {10 * replicates:,}")
 
 
