@@ -149,15 +149,10 @@ def _risk_kernel(mu, cov, r, p, q):
     :func:`collision_probability` with and without ``complement``). Returns (argument,
     code, index) of the first defect, or (3, status, index) of the first case the general
     method could not certify, or (−1, 0, −1). ``r`` is the one radius of every case."""
-    radius = np.empty(mu.shape[0])
-    radius[:] = r
-    argument, code, index = _batch_defect(mu, cov, radius)
+    argument, code, index = _one_radius_probability_kernel(mu, cov, r, False, p)
     if argument >= 0:
         return argument, code, index
-    code, index = _probability_kernel(mu, cov, radius, False, p)
-    if code:
-        return 3, code, index
-    n = radius.shape[0]
+    n = mu.shape[0]
     for i in range(n):
         q[i] = 1.0 - p[i]
     high = 0
@@ -172,7 +167,9 @@ def _risk_kernel(mu, cov, r, p, q):
                 rows[j] = i
                 j += 1
         sub_q = np.empty(high)
-        code, index = _probability_kernel(mu[rows], cov[rows], radius[rows], True, sub_q)
+        radius = np.empty(high)
+        radius[:] = r
+        code, index = _probability_kernel(mu[rows], cov[rows], radius, True, sub_q)
         if code:
             return 3, code, rows[index]
         for j in range(high):
