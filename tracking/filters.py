@@ -93,9 +93,10 @@ def upper_cholesky(P: np.ndarray) -> np.ndarray:
     """U with UᵀU = P, as ``scipy.linalg.cholesky`` (the UKF's sigma-point square root).
     A (2, 2) float array takes scalar arithmetic in the order of LAPACK's unblocked
     factorisation (u₀₁ = p₀₁ · (1/u₀₀), u₁₁ = √(p₁₁ − u₀₁²)), the same bits as the
-    OpenBLAS that NumPy and SciPy ship (tests/test_tracking.py), at a tenth of its cost per
-    call; every other shape, and a P that is not positive definite (whose error SciPy
-    names), goes to SciPy."""
+    OpenBLAS that NumPy and SciPy ship (tests/test_tracking.py), without SciPy's checks
+    and dispatch on every call (benchmarks/tracker_steps.py times the UKF beside it);
+    every other shape, and a P that is not positive definite (whose error SciPy names),
+    goes to SciPy."""
     if type(P) is np.ndarray and P.shape == (2, 2) and P.dtype == np.float64:
         (a, b), (_, d) = P.tolist()
         if a > 0.0 and math.isfinite(a):
