@@ -14,6 +14,12 @@ def wrap_angle(angle):
     return np.pi - np.mod(np.pi - np.asarray(angle, float), 2.0 * np.pi)
 
 
+def wrap_float(angle: float) -> float:
+    """One angle wrapped to (−π, π] as :func:`wrap_angle` wraps it, bit for bit (Python's
+    float ``%`` is NumPy's ``mod``), without NumPy's per-call cost."""
+    return math.pi - (math.pi - angle) % TWO_PI
+
+
 def wrap_scalar(angle: float) -> float:
     """One angle wrapped to [−π, π] (IEEE remainder: ±π both possible), without NumPy's
     per-call cost; for the loops that wrap one number per step."""

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from papf.core.angles import TWO_PI, wrap_angle, wrap_scalar
+from papf.core.angles import wrap_angle, wrap_float, wrap_scalar
 
 # Below this range the bearing of a point is undefined; Jacobians use it as a floor.
 MIN_RANGE = 0.05
@@ -105,7 +105,7 @@ def measurement_residual(a, b):
             and a.dtype == np.float64 and b.dtype == np.float64):
         a0, a1 = a.tolist()
         b0, b1 = b.tolist()
-        return np.array([a0 - b0, math.pi - (math.pi - (a1 - b1)) % TWO_PI])
+        return np.array([a0 - b0, wrap_float(a1 - b1)])
     d = np.array(a, float) - np.asarray(b, float)
     d[..., 1] = wrap_angle(d[..., 1])
     return d

@@ -11,7 +11,7 @@ import numpy as np
 from papf.core.angles import wrap_angle
 from papf.core.sensor import Sensor
 from papf.core.validation import check_positive
-from papf.tracking.gating import view_probabilities
+from papf.tracking.gating import _wrap, view_probabilities
 
 
 @dataclass(frozen=True, eq=False)
@@ -182,7 +182,7 @@ def _in_view(truth, x, y, heading, max_range, half_fov):
     for i in range(n):
         dx, dy = truth[i, 0] - x, truth[i, 1] - y
         r[i] = np.hypot(dx, dy)
-        b[i] = np.pi - (np.pi - (np.arctan2(dy, dx) - heading)) % (2.0 * np.pi)
+        b[i] = _wrap(np.arctan2(dy, dx) - heading)
         visible[i] = r[i] <= max_range and abs(b[i]) <= half_fov
     return r, b, visible
 
@@ -202,7 +202,7 @@ def _detections(r, b, detected, noise, sigma_range, sigma_bearing, clutter_range
     for i in range(detected.shape[0]):
         if detected[i]:
             z[j, 0] = abs(r[i] + noise[j, 0] * sigma_range)
-            z[j, 1] = np.pi - (np.pi - (b[i] + noise[j, 1] * sigma_bearing)) % (2.0 * np.pi)
+            z[j, 1] = _wrap(b[i] + noise[j, 1] * sigma_bearing)
             origin[j] = i
             j += 1
     for k in range(clutter_range.shape[0]):
