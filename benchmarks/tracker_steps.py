@@ -35,7 +35,7 @@ from papf.planning.planners import ProbabilisticAPF
 from papf.tracking import RangeBearingSensor, make_tracker
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from references import numpy_code_path, numpy_measure, previous_ukf_callbacks  # noqa: E402
+from references import filterpy_ukf, numpy_code_path, numpy_measure  # noqa: E402
 from tracking_accuracy import BEFORE  # noqa: E402
 
 
@@ -90,7 +90,7 @@ def profile_split(tracker):
     """Where a case-2 PAPF episode with ``tracker`` in the loop spends its time, from
     cProfile's cumulative times (the profiler's overhead inflates Python calls, so the
     shares, not the seconds, are the figure): filterpy's own calls, our callbacks inside
-    them (Jacobian, h(x), residuals, F(dt) x, the sigma points' square root), the filter
+    them (Jacobian, h(x), residuals; the UKF's compiled sums and sigma points), the filter
     wrappers around them (covariance settling, the PDA mixture, NIS), the association
     (gating, assignment, weights, view probabilities), the rest of the tracker's
     bookkeeping, the sensor, the planner, the episode's summary row, and the loop with its
@@ -109,7 +109,8 @@ def profile_split(tracker):
     filterpy = _cumulative(stats, "filterpy/kalman/" + ("EKF.py" if tracker == "ekf" else "UKF.py"),
                            "update", "predict", "__init__")
     callbacks = _cumulative(stats, "tracking/", "_position_jacobian", "_position_measurement", "_wrapped_residual",
-                            "_fx", "_hx", "measurement_residual", "circular_mean", "upper_cholesky")
+                            "_hx", "measurement_residual", "sigma_points", "propagated", "transform",
+                            "cross_variance", "inverse")
     wrappers = _cumulative(stats, "tracking/filters.py", "update", "predict", "__init__")
     tracker_all = _cumulative(stats, "tracking/trackers.py", "update")
     association = (_cumulative(stats, "tracking/association.py", "associate_gated")
@@ -246,31 +247,33 @@ def main():
                                                          lambda: step_time(name, n))
             print(f"  {name:<4s} {n:>3d} obstacles  NumPy path {numpy_path * 1e3:6.2f} ms, compiled {compiled * 1e3:6.2f} ms "
                   f"per step ({ratio:.2f} times faster, passes {lo:.2f}-{hi:.2f})")
-    print("the UKF beside the same filter with its callbacks before (the residual in NumPy for each sigma point, "
-          "SciPy's Cholesky factor for the sigma points, "
-          "F(dt) from the shared cache: tests/references.py previous_ukf_callbacks)")
+    print("the UKF beside filterpy's plain UnscentedKalmanFilter with the same callbacks (its sigma points, "
+          "unscented transforms and cross covariance in Python: tests/references.py filterpy_ukf, the code path "
+          "before papf.tracking.unscented)")
     for n in (3, 30):
-        def previous():
-            with previous_ukf_callbacks():
+        def plain():
+            with filterpy_ukf():
                 return step_time("ukf", n)
 
-        before, now, ratio, lo, hi = paired(previous, lambda: step_time("ukf", n))
-        print(f"  ukf  {n:>3d} obstacles  before {before * 1e3:6.2f} ms, now {now * 1e3:6.2f} ms per step "
+        before, now, ratio, lo, hi = paired(plain, lambda: step_time("ukf", n))
+        print(f"  ukf  {n:>3d} obstacles  filterpy's sums {before * 1e3:6.2f} ms, compiled {now * 1e3:6.2f} ms per step "
               f"({ratio:.2f} times faster, passes {lo:.2f}-{hi:.2f})")
     scenario = get_scenario("paper-case2")
+    steps = {}
 
-    def ukf_episode():
+    def ukf_episode(label="compiled"):
         start = time.perf_counter()
-        run_episode(scenario, ProbabilisticAPF(), seed=0, tracker=make_tracker("ukf"))
+        episode = run_episode(scenario, ProbabilisticAPF(), seed=0, tracker=make_tracker("ukf"))
+        steps[label] = episode.summary["steps"]
         return time.perf_counter() - start
 
-    def previous_ukf_episode():
-        with previous_ukf_callbacks():
-            return ukf_episode()
+    def plain_ukf_episode():
+        with filterpy_ukf():
+            return ukf_episode("plain")
 
-    before, now, ratio, lo, hi = paired(previous_ukf_episode, ukf_episode, repeats=3)
-    print(f"case-2 PAPF episode, UKF in the loop: {now:.2f} s wall; with the callbacks before {before:.2f} s "
-          f"({ratio:.2f} times faster, passes {lo:.2f}-{hi:.2f})")
+    before, now, ratio, lo, hi = paired(plain_ukf_episode, ukf_episode, repeats=3)
+    print(f"case-2 PAPF episode, UKF in the loop: {now:.2f} s wall ({steps['compiled']} steps); with filterpy's "
+          f"sums {before:.2f} s ({steps['plain']} steps; {ratio:.2f} times faster, passes {lo:.2f}-{hi:.2f})")
     best = float("inf")
     for _ in range(3):
         start = time.perf_counter()

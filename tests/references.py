@@ -522,34 +522,61 @@ def numpy_residual(a, b):
     return d
 
 
-def previous_ukf_callbacks():
-    """A context manager under which every new UKF track uses the callbacks before the
-    speed-up: :func:`numpy_residual`, F(dt) looked up in the shared cache for every
-    sigma point (``motion_matrices``) rather than kept by the filter, and SciPy's
-    Cholesky factor for the sigma points."""
-    from contextlib import contextmanager
+def scalar_cholesky(P):
+    """The 2 x 2 upper Cholesky factor in scalar arithmetic, LAPACK's order (SciPy's bits),
+    SciPy for anything else: the UKF's square root before ``papf.tracking.unscented``."""
+    import math
 
     from scipy.linalg import cholesky
 
+    if type(P) is np.ndarray and P.shape == (2, 2) and P.dtype == np.float64:
+        (a, b), (_, d) = P.tolist()
+        if a > 0.0 and math.isfinite(a):
+            u00 = math.sqrt(a)
+            u01 = b * (1.0 / u00)
+            rest = d - u01 * u01
+            if rest > 0.0 and math.isfinite(rest):
+                return np.array([[u00, u01], [0.0, math.sqrt(rest)]])
+    return cholesky(P)
+
+
+def filterpy_ukf():
+    """A context manager under which every new UKF track is filterpy's own
+    UnscentedKalmanFilter with its sums in Python: the code path before
+    ``papf.tracking.unscented`` (commit 3496534): filterpy's Merwe sigma points with
+    :func:`scalar_cholesky`, its ``unscented_transform``, cross variance and
+    ``numpy.linalg.inv``, and f applied one sigma point at a time with F(dt) kept."""
+    from contextlib import contextmanager
+
+    from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
+
     from papf.tracking import filters
+    from papf.tracking.measurements import circular_mean, measurement_residual
+
+    def init(self, model, x0, P0, *, alpha=1.0, beta=2.0):
+        self.model = model
+        n = model.dim
+        points = MerweScaledSigmaPoints(n, alpha=alpha, beta=beta, kappa=max(3.0 - n, 0.0), sqrt_method=scalar_cholesky)
+        self.kf = UnscentedKalmanFilter(dim_x=n, dim_z=2, dt=1.0, hx=self._hx, fx=lambda x, dt: self._F @ x,
+                                        points=points, z_mean_fn=circular_mean, residual_z=measurement_residual)
+        self.kf.x = np.asarray(x0, float).reshape(n).copy()
+        self.kf.P = np.array(P0, float)
+
+    def predict(self, dt):
+        self._F, self.kf.Q = filters.motion_matrices(self.model, dt)
+        self.kf.predict(dt=dt)
+        self.kf.P, _ = filters.repair_covariance(self.kf.P)
 
     @contextmanager
-    def previous():
-        init, fx = filters.UKFFilter.__init__, filters.UKFFilter._fx
-
-        def old_init(self, model, x0, P0, **kwargs):
-            init(self, model, x0, P0, **kwargs)
-            self.kf.residual_z = numpy_residual
-            self.kf.points_fn.sqrt = cholesky
-
-        filters.UKFFilter.__init__ = old_init
-        filters.UKFFilter._fx = lambda self, x, dt: filters.motion_matrices(self.model, dt)[0] @ x
+    def plain():
+        now = filters.UKFFilter.__init__, filters.UKFFilter.predict
+        filters.UKFFilter.__init__, filters.UKFFilter.predict = init, predict
         try:
             yield
         finally:
-            filters.UKFFilter.__init__, filters.UKFFilter._fx = init, fx
+            filters.UKFFilter.__init__, filters.UKFFilter.predict = now
 
-    return previous()
+    return plain()
 
 
 def numpy_measure(sensor, time, pose, truth, rng):

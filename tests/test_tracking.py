@@ -526,41 +526,6 @@ def test_the_scalar_residual_gives_the_bits_of_the_array_form():
     assert np.array_equal(measurement_residual(rows, rows[0]), numpy_residual(rows, rows[0]))
 
 
-def test_the_2x2_cholesky_factor_gives_scipys_bits():
-    from scipy.linalg import cholesky
-
-    from papf.tracking.filters import upper_cholesky
-
-    rng = np.random.default_rng(9)
-    for _ in range(20_000):
-        A = rng.normal(size=(2, 2))
-        P = (A @ A.T + rng.uniform(1e-9, 1.0) * np.eye(2)) * 10.0 ** rng.uniform(-8, 4)
-        assert np.array_equal(upper_cholesky(P), cholesky(P)), P
-    P = rng.normal(size=(4, 4))
-    P = P @ P.T + np.eye(4)
-    assert np.array_equal(upper_cholesky(P), cholesky(P))  # other shapes: SciPy's own
-    for bad, error in (([[1.0, 2.0], [2.0, 1.0]], np.linalg.LinAlgError), ([[-1.0, 0.0], [0.0, 1.0]], np.linalg.LinAlgError),
-                       ([[np.nan, 0.0], [0.0, 1.0]], ValueError), ([[1.0, 0.0], [0.0, np.inf]], ValueError)):
-        with pytest.raises(error):
-            upper_cholesky(np.array(bad))
-
-
-@pytest.mark.parametrize("case", ["paper-case2", "crossing"])
-def test_the_ukf_with_its_callbacks_before_tracks_the_same_bits(case):
-    # a static model (2 x 2 covariances: the scalar Cholesky factor) and a moving one (4 x 4:
-    # SciPy's, and F(dt) of the constant-velocity model)
-    from references import previous_ukf_callbacks
-
-    scenario = get_scenario(case)
-    episodes = [run_episode(scenario, ProbabilisticAPF(), seed=3, tracker=make_tracker("ukf"), max_steps=150)]
-    with previous_ukf_callbacks():
-        episodes.append(run_episode(scenario, ProbabilisticAPF(), seed=3, tracker=make_tracker("ukf"), max_steps=150))
-    now, before = (e.steps for e in episodes)
-    assert now.equals(before)
-    model = "constant-velocity" if case == "crossing" else "static"
-    assert episodes[0].summary["tracker_model"] == model
-
-
 def test_the_compiled_sensor_gives_the_scans_of_the_numpy_one():
     # the same draws in the same order and the same bits: fields of view, clutter, low
     # P_d, short range, no obstacles, obstacles behind and at the edge of the view

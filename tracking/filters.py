@@ -1,4 +1,4 @@
-"""One obstacle's Kalman filter, wrapping filterpy (never subclassing it).
+"""One obstacle's Kalman filter, wrapping filterpy.
 
 Each wrapper holds one filterpy filter and offers the same three operations: ``predict``,
 ``update`` with a range/bearing detection (returning its NIS), and ``mean``/``cov`` copied
@@ -10,12 +10,15 @@ filterpy 2.0 pitfalls avoided here: ``ExtendedKalmanFilter.predict_update`` is n
 measurement passed as one, so no silent broadcasting; the UKF gets a circular mean and a
 wrapped residual for the bearing, and its covariance (no Joseph form) is repaired when
 needed; the cubature filter, which ignores ``z_mean_fn``, is not used.
+
+The EKF and KF wrappers hold filterpy's classes as they are. The UKF's holds a subclass
+(:mod:`papf.tracking.unscented`) whose sigma-point sums are compiled, through the hooks
+filterpy's UnscentedKalmanFilter offers; its predict and update are filterpy's.
 """
 
 from __future__ import annotations
 
 import functools
-import math
 
 import numba
 import numpy as np
@@ -87,27 +90,6 @@ def repair_covariance(P: np.ndarray) -> tuple[np.ndarray, bool]:
     w, v = np.linalg.eigh(sym)
     floor = max(EIGENVALUE_FLOOR * max(w.max(), 0.0), EIGENVALUE_FLOOR)
     return (v * np.maximum(w, floor)) @ v.T, True
-
-
-def upper_cholesky(P: np.ndarray) -> np.ndarray:
-    """U with UᵀU = P, as ``scipy.linalg.cholesky`` (the UKF's sigma-point square root).
-    A (2, 2) float array takes scalar arithmetic in the order of LAPACK's unblocked
-    factorisation (u₀₁ = p₀₁ · (1/u₀₀), u₁₁ = √(p₁₁ − u₀₁²)), the same bits as the
-    OpenBLAS that NumPy and SciPy ship (tests/test_tracking.py), without SciPy's checks
-    and dispatch on every call (benchmarks/tracker_steps.py times the UKF beside it);
-    every other shape, and a P that is not positive definite (whose error SciPy names),
-    goes to SciPy."""
-    if type(P) is np.ndarray and P.shape == (2, 2) and P.dtype == np.float64:
-        (a, b), (_, d) = P.tolist()
-        if a > 0.0 and math.isfinite(a):
-            u00 = math.sqrt(a)
-            u01 = b * (1.0 / u00)
-            rest = d - u01 * u01
-            if rest > 0.0 and math.isfinite(rest):
-                return np.array([[u00, u01], [0.0, math.sqrt(rest)]])
-    from scipy.linalg import cholesky
-
-    return cholesky(P)
 
 
 @numba.njit(cache=True)
@@ -242,32 +224,23 @@ class EKFFilter(_ColumnStateFilter):
 
 class UKFFilter:
     """filterpy UnscentedKalmanFilter (Merwe sigma points) with a circular mean for the
-    bearing and a wrapped residual."""
+    bearing and a wrapped residual; its inner sums compiled (:mod:`papf.tracking.unscented`)."""
 
     def __init__(self, model, x0, P0, *, alpha=1.0, beta=2.0):
+        from papf.tracking.unscented import SigmaPoints, UnscentedFilter
+
         self.model = model
         n = model.dim
-        points = _filterpy().MerweScaledSigmaPoints(n, alpha=alpha, beta=beta, kappa=max(3.0 - n, 0.0),
-                                                    sqrt_method=upper_cholesky)
-        self.kf = _filterpy().UnscentedKalmanFilter(dim_x=n, dim_z=2, dt=1.0, hx=self._hx, fx=self._fx, points=points,
-                                        z_mean_fn=circular_mean, residual_z=measurement_residual)
+        self.kf = UnscentedFilter(n, self._hx, SigmaPoints(n, alpha, beta, max(3.0 - n, 0.0)))
         self.kf.x = np.asarray(x0, float).reshape(n).copy()
         self.kf.P = np.array(P0, float)
-
-    _fx_dt = None
-
-    def _fx(self, x, dt):
-        """F(dt) x for one sigma point (F kept for the step length last asked for)."""
-        if dt != self._fx_dt:
-            self._F, self._fx_dt = motion_matrices(self.model, dt)[0], dt
-        return self._F @ x
 
     @staticmethod
     def _hx(x, pose):
         return np.array(point_range_bearing(x[0], x[1], pose))
 
     def predict(self, dt):
-        self.kf.Q = motion_matrices(self.model, dt)[1]
+        self.kf.F, self.kf.Q = motion_matrices(self.model, dt)
         self.kf.predict(dt=dt)
         self.kf.P, _ = repair_covariance(self.kf.P)
 
