@@ -35,7 +35,14 @@ from papf.planning.planners import ProbabilisticAPF
 from papf.tracking import RangeBearingSensor, make_tracker
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from references import filterpy_ukf, numpy_code_path, numpy_measure  # noqa: E402
+from references import (  # noqa: E402
+    filterpy_ukf,
+    numpy_code_path,
+    numpy_measure,
+    python_paired_spans,
+    python_step_arrays,
+    python_tracking_metrics,
+)
 from tracking_accuracy import BEFORE  # noqa: E402
 
 
@@ -207,6 +214,32 @@ def sensor_beside_numpy():
           f"({ratio:.2f} times faster, passes {lo:.2f}-{hi:.2f})")
 
 
+def evaluation_beside_python():
+    """The evaluation of a case-2 EKF episode's 1,501 spans (the pairing of tracks with
+    obstacles, the per-step arrays, the tracking metrics) compiled (papf.pipeline.spans),
+    beside the Python loops it replaced (tests/references.py python_*), on the same
+    recording, in turn."""
+    from papf.pipeline import evaluation
+
+    rec = run_episode(get_scenario("paper-case2"), ProbabilisticAPF(), seed=0, tracker=make_tracker("ekf")).recording
+
+    def timed(paired_spans, step_arrays, tracking_metrics):
+        def run():
+            start = time.perf_counter()
+            for _ in range(5):
+                spans = paired_spans(rec)
+                step_arrays(rec, spans)
+                tracking_metrics(rec, spans)
+            return (time.perf_counter() - start) / 5
+        return run
+
+    before, now, ratio, lo, hi = paired(timed(python_paired_spans, python_step_arrays, python_tracking_metrics),
+                                        timed(evaluation.paired_spans, evaluation.step_arrays,
+                                              evaluation.tracking_metrics), repeats=5)
+    print(f"the case-2 EKF episode's evaluation ({len(rec.spans):,} spans): compiled {now * 1e3:.1f} ms, "
+          f"the Python loops {before * 1e3:.1f} ms ({ratio:.1f} times faster, passes {lo:.1f}-{hi:.1f})")
+
+
 def main():
     print("tracker step (predict all tracks, GNN association, updates), default sensor")
     for name in ("ekf", "ukf"):
@@ -282,6 +315,7 @@ def main():
     print(f"case-2 PAPF episode, EKF in the loop: {best:.2f} s wall ({episode.summary['steps']} steps, "
           f"outcome {episode.summary['outcome']})")
     sensor_beside_numpy()
+    evaluation_beside_python()
     print("where the case-2 episode's time goes (cProfile, cumulative)")
     for name in ("ekf", "ukf"):
         profile_split(name)

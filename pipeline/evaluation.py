@@ -12,6 +12,7 @@ import pandas as pd
 from scipy.optimize import linear_sum_assignment
 
 from papf.pipeline import descriptors, metrics, schema
+from papf.pipeline.spans import PackedSpans, pack, step_fill, tracking_sums
 
 
 def pair_estimates(estimates, truth: np.ndarray) -> list[tuple[int, int, int]]:
@@ -36,52 +37,32 @@ def union_risk(p) -> float:
     return 1.0 - math.prod(1.0 - float(v) for v in p)
 
 
-def paired_spans(rec) -> list[tuple[int, int, object, list]]:
-    """(first step, end, estimates, :func:`pair_estimates`) of each span of steps over which
-    the estimates did not change (the pairing is made at the span's first step)."""
-    ends = [start for start, _ in rec.spans[1:]] + [rec.rows]
-    return [(start, end, estimates, pair_estimates(estimates, rec.truth[start]))
-            for (start, estimates), end in zip(rec.spans, ends)]
+def paired_spans(rec) -> PackedSpans:
+    """The spans of steps over which the estimates did not change, each paired at its
+    first step (:func:`pair_estimates`); a sequence of (first step, end, estimates, pairs),
+    its arrays packed for the compiled loops of :mod:`papf.pipeline.spans`."""
+    return pack(rec)
 
 
-def tracking_metrics(rec, spans) -> dict:
+def tracking_metrics(rec, paired: PackedSpans) -> dict:
     """OSPA and GOSPA (:func:`papf.pipeline.metrics.ospa`, ``gospa``) between the confirmed
     estimates and the truth, averaged over the steps after the first scan (every step
     without a sensor); ``track_breaks`` (:func:`papf.pipeline.metrics.track_breaks`); and
     ``false_tracks``, the confirmed tracks (distinct ids) that at some step were paired with
     no obstacle while their last detection was clutter (ground truth: a second track of a
     true obstacle is not false, nor is a track far from its obstacle; OSPA and GOSPA
-    measure those)."""
+    measure those). ``paired`` as made by :func:`paired_spans`; the loop over its spans is
+    compiled (:func:`papf.pipeline.spans.tracking_sums`)."""
     start = 0 if rec.first_scan is None else rec.first_scan
-    ospa_sum = gospa_sum = 0.0
-    paired_ids = np.full((rec.rows, rec.n), -1)
-    false = set()
-    for first, end, estimates, pairs in spans:
-        confirmed = np.flatnonzero(estimates.confirmed)
-        means = estimates.means[confirmed]
-        ids = estimates.track_ids
-        for i, j, _ in pairs:
-            paired_ids[first:end, i] = ids[j]
-        taken = {j for _, j, _ in pairs}
-        labels = estimates.labels
-        false.update(int(ids[j]) for j in confirmed if j not in taken and labels[j] < 0)
-        truth = rec.truth[first:end]
-        lo = max(first, start)
-        if lo >= end:
-            continue
-        if np.all(truth == truth[0]):  # a static world: one distance for the whole span
-            ospa, gospa = metrics.ospa_and_gospa(truth[0], means)
-            ospa_sum += (end - lo) * ospa
-            gospa_sum += (end - lo) * gospa
-        else:
-            for k in range(lo, end):
-                ospa, gospa = metrics.ospa_and_gospa(rec.truth[k], means)
-                ospa_sum += ospa
-                gospa_sum += gospa
+    p = paired
+    ospa_sum, gospa_sum, rows, false = tracking_sums(
+        np.ascontiguousarray(rec.truth[:rec.rows]), p.starts, p.ends, p.offsets, p.means, p.confirmed, p.labels,
+        p.pair_j, start, float(metrics.OSPA_CUTOFF), int(metrics.OSPA_ORDER))
+    paired_ids = np.where(rows >= 0, p.ids[np.maximum(rows, 0)] if len(p.ids) else -1, -1)
     count = rec.rows - start
     return {"ospa_m": ospa_sum / count if count > 0 else float("nan"),
             "gospa_m": gospa_sum / count if count > 0 else float("nan"),
-            "track_breaks": metrics.track_breaks(paired_ids), "false_tracks": len(false)}
+            "track_breaks": metrics.track_breaks(paired_ids), "false_tracks": int(np.unique(p.ids[false]).size)}
 
 
 @dataclass(frozen=True)
@@ -97,27 +78,18 @@ class StepArrays:
     p_any: np.ndarray
 
 
-def step_arrays(rec, spans=None) -> StepArrays:
-    """:class:`StepArrays` of a recording."""
-    rows, n = rec.rows, rec.n
-    est = np.full((rows, n, 2), np.nan)
-    est_cov = np.full((rows, n, 2, 2), np.nan)
-    p = np.full((rows, n), np.nan)
-    tracks = np.zeros(rows, int)
-    p_any = np.zeros(rows)
-    for start, end, estimates, pairs in paired_spans(rec) if spans is None else spans:
-        tracks[start:end] = int(np.count_nonzero(estimates.confirmed))
-        # a span's steps hand the planner the same estimates, so their p_i stack
-        block = np.array(rec.p[start:end], float).reshape(end - start, -1)
-        for i, j, c in pairs:
-            est[start:end, i] = estimates.means[j]
-            est_cov[start:end, i] = estimates.covs[j]
-            p[start:end, i] = block[:, c]
-        keep = np.ones(end - start)  # union_risk of each step: Π(1 − p_i) in the same order
-        for c in range(block.shape[1]):
-            keep *= 1.0 - block[:, c]
-        p_any[start:end] = 1.0 - keep
-    return StepArrays(est, est_cov, p, tracks, p_any)
+def step_arrays(rec, paired: PackedSpans | None = None) -> StepArrays:
+    """:class:`StepArrays` of a recording (``paired`` as made by :func:`paired_spans`);
+    p_any is :func:`union_risk` of each step, Π(1 − p_i) taken in the estimates' order."""
+    p = paired_spans(rec) if paired is None else paired
+    rows = rec.rows
+    step_p = [np.asarray(v, float).reshape(-1) for v in rec.p[:rows]]
+    p_offsets = np.zeros(rows + 1, np.int64)
+    np.cumsum([v.size for v in step_p], out=p_offsets[1:])
+    p_flat = np.concatenate(step_p) if step_p else np.zeros(0)
+    est, est_cov, p_i, tracks, p_any = step_fill(p.starts, p.ends, p.offsets, p.means, p.covs, p.confirmed,
+                                                 p.pair_j, p.pair_c, p_flat, p_offsets, rows, rec.n)
+    return StepArrays(est, est_cov, p_i, tracks, p_any)
 
 
 def steps_table(rec, spans=None, arrays: StepArrays | None = None) -> pd.DataFrame:

@@ -467,6 +467,78 @@ def step_arrays_per_step(rec, spans=None):
     return StepArrays(est, est_cov, p, tracks, p_any)
 
 
+def python_paired_spans(rec):
+    """``papf.pipeline.evaluation.paired_spans`` before its loops were compiled: a list of
+    (first step, end, estimates, ``pair_estimates``) made one span at a time."""
+    from papf.pipeline.evaluation import pair_estimates
+
+    ends = [start for start, _ in rec.spans[1:]] + [rec.rows]
+    return [(start, end, estimates, pair_estimates(estimates, rec.truth[start]))
+            for (start, estimates), end in zip(rec.spans, ends)]
+
+
+def python_step_arrays(rec, spans):
+    """``papf.pipeline.evaluation.step_arrays`` before its loop was compiled (a span's p_i
+    stacked, the union risk a column at a time), over :func:`python_paired_spans`."""
+    from papf.pipeline.evaluation import StepArrays
+
+    rows, n = rec.rows, rec.n
+    est = np.full((rows, n, 2), np.nan)
+    est_cov = np.full((rows, n, 2, 2), np.nan)
+    p = np.full((rows, n), np.nan)
+    tracks = np.zeros(rows, int)
+    p_any = np.zeros(rows)
+    for start, end, estimates, pairs in spans:
+        tracks[start:end] = int(np.count_nonzero(estimates.confirmed))
+        block = np.array(rec.p[start:end], float).reshape(end - start, -1)
+        for i, j, c in pairs:
+            est[start:end, i] = estimates.means[j]
+            est_cov[start:end, i] = estimates.covs[j]
+            p[start:end, i] = block[:, c]
+        keep = np.ones(end - start)
+        for c in range(block.shape[1]):
+            keep *= 1.0 - block[:, c]
+        p_any[start:end] = 1.0 - keep
+    return StepArrays(est, est_cov, p, tracks, p_any)
+
+
+def python_tracking_metrics(rec, spans):
+    """``papf.pipeline.evaluation.tracking_metrics`` before its loop was compiled, over
+    :func:`python_paired_spans`: SciPy's assignment and ``metrics.ospa_and_gospa`` a span
+    (or a step) at a time."""
+    from papf.pipeline import metrics
+
+    start = 0 if rec.first_scan is None else rec.first_scan
+    ospa_sum = gospa_sum = 0.0
+    paired_ids = np.full((rec.rows, rec.n), -1)
+    false = set()
+    for first, end, estimates, pairs in spans:
+        confirmed = np.flatnonzero(estimates.confirmed)
+        means = estimates.means[confirmed]
+        ids = estimates.track_ids
+        for i, j, _ in pairs:
+            paired_ids[first:end, i] = ids[j]
+        taken = {j for _, j, _ in pairs}
+        false.update(int(ids[j]) for j in confirmed if j not in taken and estimates.labels[j] < 0)
+        truth = rec.truth[first:end]
+        lo = max(first, start)
+        if lo >= end:
+            continue
+        if np.all(truth == truth[0]):
+            ospa, gospa = metrics.ospa_and_gospa(truth[0], means)
+            ospa_sum += (end - lo) * ospa
+            gospa_sum += (end - lo) * gospa
+        else:
+            for k in range(lo, end):
+                ospa, gospa = metrics.ospa_and_gospa(rec.truth[k], means)
+                ospa_sum += ospa
+                gospa_sum += gospa
+    count = rec.rows - start
+    return {"ospa_m": ospa_sum / count if count > 0 else float("nan"),
+            "gospa_m": gospa_sum / count if count > 0 else float("nan"),
+            "track_breaks": metrics.track_breaks(paired_ids), "false_tracks": len(false)}
+
+
 def bisection_level(values, start, goal):
     """The least bound under which the lattice has a path from ``start`` to ``goal`` over
     nodes with ``values`` at most it (the start always passable), as ``planning/route.py``
