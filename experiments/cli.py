@@ -172,11 +172,58 @@ def _grid_run(args) -> int:
         close()
     print(report.line())
     if not args.spec:  # the built-in grid is the main job: its summary, figures and the paper's
-        _grid_summary(argparse.Namespace(dir=str(out), by=None, compare=("papf", "apf"), column="planner.name",
-                                         metric="violation_depth_m", pool=False))
-        _grid_plot(argparse.Namespace(dir=str(out), metric="max_p_any"))
-        _paper(argparse.Namespace(out=str(out / "paper"), seeds=20))
+        _main_job_follow_ups(out, serial=args.workers == 0 and args.dask is None)
     return 0
+
+
+def _printed(function, *args) -> str:
+    """What ``function(*args)`` prints, as text (in a worker: printed by the parent, in order)."""
+    import contextlib
+    import io
+
+    text = io.StringIO()
+    with contextlib.redirect_stdout(text):
+        function(*args)
+    return text.getvalue()
+
+
+def _figures_job(directory: str, groups) -> list:
+    from papf.experiments.grid_figures import grid_figures
+    from papf.experiments.runner import load_results
+
+    runs, steps = load_results(directory)
+    return grid_figures(runs, Path(directory) / "figures", metric="max_p_any", steps=steps, groups=groups)
+
+
+def _paper_job(directory: str) -> str:
+    return _printed(_paper, argparse.Namespace(out=directory, seeds=20))
+
+
+def _main_job_follow_ups(out: Path, *, serial: bool) -> None:
+    """After the built-in grid: its summary, its figures and the paper's reproduction,
+    printed in that order. The figures (in two halves) and the paper are made in worker
+    processes while this one writes the summary, so that they take the time of the longest
+    of them, not of their sum (``--workers 0``: all here, one after the other)."""
+    jobs = [(_figures_job, str(out), ("scenarios",)), (_figures_job, str(out), ("difficulty", "reliability")),
+            (_paper_job, str(out / "paper"))]
+    summary = argparse.Namespace(dir=str(out), by=None, compare=("papf", "apf"), column="planner.name",
+                                 metric="violation_depth_m", pool=False)
+    if serial:
+        _grid_summary(summary)
+        results = [job(*job_args) for job, *job_args in jobs]
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        # spawned, not forked: this process has run a pool and holds Arrow's threads
+        with ProcessPoolExecutor(max_workers=min(len(jobs), os.cpu_count() or 1),
+                                 mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = [pool.submit(job, *job_args) for job, *job_args in jobs]
+            _grid_summary(summary)
+            results = [future.result() for future in futures]
+    figures, more, paper = results
+    print(f"wrote {len(figures) + len(more)} figures to {out / 'figures'}")
+    print(paper, end="")
 
 
 # the columns ``papf grid summary`` prints (all of them go to summary.csv), each value

@@ -55,10 +55,18 @@ def reliability_diagram(steps, runs, out: Path, danger_radius=5.0) -> list[Path]
     return files
 
 
-def grid_figures(runs, out: Path, *, metric="max_p_any", steps=None) -> list[Path]:
+FIGURE_GROUPS = ("scenarios", "difficulty", "reliability")
+
+
+def grid_figures(runs, out: Path, *, metric="max_p_any", steps=None, groups=FIGURE_GROUPS) -> list[Path]:
     """Per scenario: one PNG per tracker and numeric parameter that varies (the metric
     against it, one line per planner, 95 % intervals over worlds), and a bar chart of the metric by
-    planner and tracker; returns the paths."""
+    planner and tracker; then the difficulty curves (:func:`difficulty_figures`) and, with
+    ``steps``, the reliability diagrams; returns the paths. ``groups`` draws some of these
+    only (a subset of :data:`FIGURE_GROUPS`), for processes that share the drawing."""
+    unknown = sorted(set(groups) - set(FIGURE_GROUPS))
+    if unknown:
+        raise ValueError(f"unknown figure group(s) {', '.join(unknown)}; known: {', '.join(FIGURE_GROUPS)}")
     if metric not in runs.columns:
         raise ValueError(f"unknown metric {metric!r}; numeric columns: "
                          f"{', '.join(c for c in runs.columns if runs[c].dtype.kind in 'fi')}")
@@ -66,7 +74,7 @@ def grid_figures(runs, out: Path, *, metric="max_p_any", steps=None) -> list[Pat
     out.mkdir(parents=True, exist_ok=True)
     ok = runs[runs["status"] == "ok"]
     files = []
-    for scenario, sub in ok.groupby("scenario", sort=False):
+    for scenario, sub in ok.groupby("scenario", sort=False) if "scenarios" in groups else ():
         for (tracker, axis, others), part in _axis_panels(sub):
             fig, ax = plt.subplots(figsize=(6, 4))
             for key, group in part.groupby(["planner.name", *others], sort=False, dropna=False):
@@ -98,8 +106,9 @@ def grid_figures(runs, out: Path, *, metric="max_p_any", steps=None) -> list[Pat
         ax.set_xticks(range(len(labels)), labels, rotation=45, ha="right", fontsize=8)
         ax.set(ylabel=metric, title=f"{scenario}: {metric} by planner / tracker (95 % CI)")
         files.append(save_figure(fig, out / f"{scenario}_{metric}_by_stage.png", dpi=110))
-    files += difficulty_figures(ok, out)
-    if steps is not None and len(steps):
+    if "difficulty" in groups:
+        files += difficulty_figures(ok, out)
+    if "reliability" in groups and steps is not None and len(steps):
         files += reliability_diagram(steps, ok, out)
     return files
 

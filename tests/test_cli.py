@@ -140,3 +140,28 @@ def test_grid_errors_are_one_line_and_keep_what_was_written(tmp_path, setup, mes
     assert result.returncode == 2 and message in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1 and "Traceback" not in result.stderr
     assert sorted(p.name for p in (out / "runs").iterdir()) == before  # nothing written is lost
+
+
+def test_the_main_jobs_follow_ups_print_and_write_the_same_in_workers_as_here(tmp_path, capsys):
+    # after the built-in grid, `papf grid run` writes its summary, figures and the paper's
+    # reproduction; the figures (two halves) and the paper are made in spawned workers
+    # beside the summary: the same printed lines in the same order, the same files
+    from papf.experiments.cli import _main_job_follow_ups
+    from papf.experiments.runner import run_grid
+    from papf.experiments.spec import load_spec
+
+    spec = tmp_path / "g.toml"
+    spec.write_text(GRID)
+    printed, files = [], []
+    for serial in (True, False):
+        out = tmp_path / f"out-{serial}"
+        run_grid(load_spec(spec), out, progress=False)
+        capsys.readouterr()
+        _main_job_follow_ups(out, serial=serial)
+        printed.append(capsys.readouterr().out.replace(str(out), "OUT"))
+        files.append(sorted(str(p.relative_to(out)) for p in out.rglob("*.png")))
+    assert printed[0] == printed[1] and files[0] == files[1]
+    lines = printed[0].splitlines()
+    assert lines[-1].startswith("wrote 44 runs to OUT/paper/paper_runs.parquet")  # the paper's, last
+    assert any(line.startswith(f"wrote {sum('figures/' in f for f in files[0])} figures to OUT/figures") for line in lines)
+    assert "figures/" in " ".join(files[0]) and "paper/fig4_case2_paths.png" in files[0]
