@@ -4,20 +4,23 @@ obstacles, and one case-2 episode with the EKF in the loop.
 Run: ``make bench`` (or ``.venv/bin/python benchmarks/tracker_steps.py``). Prints the figures
 the README quotes.
 
-The profile (its last lines, :func:`profile_split`; 2026-12-18, 16:25, after the UKF's
-callbacks and square root and the sensor's geometry were compiled or made scalar): of a
-case-2 PAPF episode with the EKF in the loop (1,500 steps, 1.48 s under the profiler,
-0.91 s without it), filterpy's own calls take 30 %, our callbacks inside them 5 %, the
-filter wrappers around them 9 %, the association 14 %, the tracker's other bookkeeping
-(tentative tracks from clutter: 716 filterpy filters made and dropped an episode) 17 %,
-the sensor 6 %, the planner 4 %, the summary row 10 % and the loop with its recording 5 %.
-With the UKF (2.86 s profiled, 1.73 s without): filterpy 44 %, our callbacks 16 %,
-wrappers 9 %, association 8 %, bookkeeping 10 %, sensor 3 %, planner 2 %, row 5 %, loop
-3 %. Timed alone (:func:`filterpy_floor`), filterpy's EKF update takes 38.9 µs and its
-predict 6.9 µs; the episode makes 4,231 updates and 6,655 predicts: 0.21 s of filterpy.
-The speed issue's 0.25 s for the whole episode (sensor, association, planner and row
-included) is at filterpy's own floor, not reachable while its filter objects are the
-estimators.
+The profile (its last lines, :func:`profile_split`; 2026-12-18, 18:15, after the UKF's
+sigma-point sums (papf.tracking.unscented) and the evaluation's span loops
+(papf.pipeline.spans) were compiled): of a case-2 PAPF episode with the EKF in the loop
+(1,500 steps, 1.45 s under the profiler, 0.83 s without it), filterpy's own calls take
+34 %, our callbacks inside them 5 %, the filter wrappers around them 10 %, the association
+15 %, the tracker's other bookkeeping (tentative tracks from clutter: 716 filterpy filters
+made and dropped an episode) 18 %, the sensor 7 %, the planner 4 %, the summary row 1 %
+(10 % before its loops were compiled) and the loop with its recording 6 %. With the UKF
+(1.59 s profiled, 0.91 s without): filterpy 19 %, our callbacks and compiled sums 20 %,
+wrappers 16 %, association 13 %, bookkeeping 17 %, sensor 6 %, planner 4 %, row 1 %, loop
+5 %. Timed alone (:func:`filterpy_floor`), filterpy's EKF update takes 47.7 µs and its
+predict 7.2 µs in that run (38.9 and 6.9 µs at 16:25, a faster hour); the episode makes
+4,231 updates and 6,655 predicts: 0.21–0.25 s of filterpy. The speed issue's 0.25 s for
+the whole episode (sensor, association, planner and row included) is at filterpy's own
+floor, not reachable while its filter objects are the estimators; its 0.5 s for the UKF
+episode is not reached either (0.91 s): without any of filterpy, our sums and the
+wrappers, the rest (association, bookkeeping, sensor, planner, row, loop) is 46 % of it.
 """
 
 from __future__ import annotations
