@@ -172,7 +172,8 @@ def _grid_run(args) -> int:
         close()
     print(report.line())
     if not args.spec:  # the built-in grid is the main job: its summary, figures and the paper's
-        _main_job_follow_ups(out, serial=args.workers == 0 and args.dask is None)
+        workers = (os.cpu_count() or 1) if args.workers is None or args.dask is not None else args.workers
+        _main_job_follow_ups(out, workers=workers)
     return 0
 
 
@@ -199,16 +200,17 @@ def _paper_job(directory: str) -> str:
     return _printed(_paper, argparse.Namespace(out=directory, seeds=20))
 
 
-def _main_job_follow_ups(out: Path, *, serial: bool) -> None:
+def _main_job_follow_ups(out: Path, *, workers: int) -> None:
     """After the built-in grid: its summary, its figures and the paper's reproduction,
-    printed in that order. The figures (in two halves) and the paper are made in worker
-    processes while this one writes the summary, so that they take the time of the longest
-    of them, not of their sum (``--workers 0``: all here, one after the other)."""
+    printed in that order. The figures (in two halves) and the paper are made in up to
+    ``workers`` processes while this one writes the summary, so that they take about the
+    time of the longest of them, not of their sum (``workers`` 0: all here, one after the
+    other)."""
     jobs = [(_figures_job, str(out), ("scenarios",)), (_figures_job, str(out), ("difficulty", "reliability")),
             (_paper_job, str(out / "paper"))]
     summary = argparse.Namespace(dir=str(out), by=None, compare=("papf", "apf"), column="planner.name",
                                  metric="violation_depth_m", pool=False)
-    if serial:
+    if workers < 1:
         _grid_summary(summary)
         results = [job(*job_args) for job, *job_args in jobs]
     else:
@@ -216,7 +218,7 @@ def _main_job_follow_ups(out: Path, *, serial: bool) -> None:
         from concurrent.futures import ProcessPoolExecutor
 
         # spawned, not forked: this process has run a pool and holds Arrow's threads
-        with ProcessPoolExecutor(max_workers=min(len(jobs), os.cpu_count() or 1),
+        with ProcessPoolExecutor(max_workers=min(len(jobs), workers),
                                  mp_context=multiprocessing.get_context("spawn")) as pool:
             futures = [pool.submit(job, *job_args) for job, *job_args in jobs]
             _grid_summary(summary)

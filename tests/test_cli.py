@@ -153,11 +153,11 @@ def test_the_main_jobs_follow_ups_print_and_write_the_same_in_workers_as_here(tm
     spec = tmp_path / "g.toml"
     spec.write_text(GRID)
     printed, files = [], []
-    for serial in (True, False):
-        out = tmp_path / f"out-{serial}"
+    for workers in (0, 2):
+        out = tmp_path / f"out-{workers}"
         run_grid(load_spec(spec), out, progress=False)
         capsys.readouterr()
-        _main_job_follow_ups(out, serial=serial)
+        _main_job_follow_ups(out, workers=workers)
         printed.append(capsys.readouterr().out.replace(str(out), "OUT"))
         files.append(sorted(str(p.relative_to(out)) for p in out.rglob("*.png")))
     assert printed[0] == printed[1] and files[0] == files[1]
