@@ -82,6 +82,19 @@ def pack(rec) -> PackedSpans:
 
 
 @numba.njit(cache=True)
+def _confirmed_rows(confirmed, lo, hi):
+    """(rows, k): the first k entries of ``rows`` are the span's confirmed estimates, as rows
+    within the span [lo, hi) of the flat arrays."""
+    rows = np.empty(hi - lo, np.int64)
+    k = 0
+    for j in range(hi - lo):
+        if confirmed[lo + j]:
+            rows[k] = j
+            k += 1
+    return rows, k
+
+
+@numba.njit(cache=True)
 def _pairs(truth, offsets, means, confirmed, labels):
     """pair_j, pair_c of every span: the least total distance from the span's first-step
     truth (S, n, 2) to its confirmed means, or, for the oracle's one estimate per obstacle in
@@ -91,12 +104,7 @@ def _pairs(truth, offsets, means, confirmed, labels):
     pair_c = np.full((S, n), -1, np.int64)
     for s in range(S):
         lo, hi = offsets[s], offsets[s + 1]
-        conf = np.empty(hi - lo, np.int64)
-        k = 0
-        for j in range(hi - lo):
-            if confirmed[lo + j]:
-                conf[k] = j
-                k += 1
+        conf, k = _confirmed_rows(confirmed, lo, hi)
         if hi - lo == n and k == n:
             identity = True
             for i in range(n):
@@ -191,12 +199,7 @@ def tracking_sums(truth, starts, ends, offsets, means, confirmed, labels, pair_j
     for s in range(starts.shape[0]):
         first, end = starts[s], ends[s]
         lo, hi = offsets[s], offsets[s + 1]
-        conf = np.empty(hi - lo, np.int64)
-        k = 0
-        for j in range(hi - lo):
-            if confirmed[lo + j]:
-                conf[k] = j
-                k += 1
+        conf, k = _confirmed_rows(confirmed, lo, hi)
         taken = np.zeros(hi - lo, np.bool_)
         for i in range(n):
             j = pair_j[s, i]
