@@ -34,7 +34,7 @@ from papf.planning.route import plan_route
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from previous_bottleneck import level_only_bottleneck  # noqa: E402
-from references import every_heading_risk_sampling, two_call_papf  # noqa: E402
+from references import every_heading_risk_sampling, two_call_papf, whole_fan_first_bounded  # noqa: E402
 
 
 def step_time(name, n, calls=400, planner=None):
@@ -81,7 +81,7 @@ def main():
             two.append(step_time("papf", n, planner=two_call_papf()))
         print(f"  {n:>3d} obstacles  one call {min(fused) * 1e6:7.1f} us, two calls {min(two) * 1e6:7.1f} us "
               f"({min(two) / min(fused):.2f}x; best of 5)")
-    print("risk-sampling settled by the bound (point_risk.probability_bound) beside the step that computes eq. (12) "
+    print("risk-sampling settled by the bound (point_risk.first_bounded_heading) beside the step that computes eq. (12) "
           "for every heading (tests/references.py every_heading_risk_sampling), in turn, 5 passes each; and its "
           "case-2 oracle episode, best of 3 each")
     for n in (3, 30):
@@ -98,6 +98,40 @@ def main():
         episode.setdefault(label, []).append(time.perf_counter() - begin)
     print(f"  case-2 episode, oracle: settled {min(episode['settled']) * 1e3:.1f} ms, every heading "
           f"{min(episode['every heading']) * 1e3:.1f} ms ({min(episode['every heading']) / min(episode['settled']):.2f}x)")
+    print("risk-sampling's fan bounded heading by heading up to the first within δ (point_risk.first_bounded_heading) "
+          "beside the whole fan's bound in NumPy (tests/references.py whole_fan_first_bounded, the code path "
+          "before), in turn, 5 passes each; and its case-2 episode with the EKF in the loop, best of 3 each")
+    from papf.planning import planners as planner_module
+    from papf.tracking import make_tracker
+
+    heading_by_heading = planner_module.first_bounded_heading
+
+    def with_whole_fan(fn):
+        planner_module.first_bounded_heading = whole_fan_first_bounded
+        try:
+            return fn()
+        finally:
+            planner_module.first_bounded_heading = heading_by_heading
+
+    for n in (3, 30):
+        now, before = [], []
+        for _ in range(5):
+            now.append(step_time("risk-sampling", n))
+            before.append(with_whole_fan(lambda: step_time("risk-sampling", n)))
+        print(f"  {n:>3d} obstacles  heading by heading {min(now) * 1e6:7.1f} us, whole fan {min(before) * 1e6:7.1f} us "
+              f"({min(before) / min(now):.2f}x; best of 5)")
+
+    def tracked_episode():
+        begin = time.perf_counter()
+        run_episode(case2, make_planner("risk-sampling"), seed=0, tracker=make_tracker("ekf"), max_steps=900)
+        return time.perf_counter() - begin
+
+    now, before = [], []
+    for _ in range(3):
+        now.append(tracked_episode())
+        before.append(with_whole_fan(tracked_episode))
+    print(f"  case-2 episode, EKF: heading by heading {min(now) * 1e3:.0f} ms, whole fan {min(before) * 1e3:.0f} ms "
+          f"({min(before) / min(now):.2f}x)")
     print("papf-guided: one route, δ = 0.05, 0.5 m lattice (the median of 5), beside the code path before "
           "(route.BOUNDS_FIRST = False: eq. (12) at every node the search visits, the least-risk route over the "
           "whole lattice's risk), in turn")

@@ -12,7 +12,7 @@ import numpy as np
 
 from papf.planning import potentials
 from papf.planning.collision import collision_probability, risk_and_gradient
-from papf.planning.point_risk import probability_bound
+from papf.planning.point_risk import first_bounded_heading
 from papf.planning.prediction import predict_beliefs, velocity_arrays
 from papf.core.planner import Command, Planner
 from papf.core.validation import check_positive
@@ -180,25 +180,25 @@ class RiskSampling(Planner):
         p_now, _ = potentials.relative_risk(position, means, covs, self.safety_radius)
         times = self.horizon * np.arange(1, int(self.horizon_points) + 1) / int(self.horizon_points)
         direction = np.stack([np.cos(headings), np.sin(headings)], axis=-1)
-        future = position + _own_speed(self.speed, own_speed) * times[None, :, None] * direction[:, None, :]  # (C, H, 2)
+        steps = _own_speed(self.speed, own_speed) * times  # (H,): the distance driven by each time
         motion = velocity_arrays(len(means), velocities, velocity_covs, cross_covs)
         if not any(a.any() for a in motion):
             ahead, spread = means[None, :, :], covs[None, :]  # static: (1, N, 2), (1, N, 2, 2)
         else:
             ahead, spread = predict_beliefs(means, covs, *motion, times)
             ahead, spread = np.swapaxes(ahead, 0, 1), np.swapaxes(spread, 0, 1)  # (H, N, 2), (H, N, 2, 2)
-        rel = ahead[None] - future[:, :, None, :]  # (C, H, N, 2)
-        # An upper bound on every rollout's risk first (point_risk.probability_bound): the
-        # first heading whose bound is within δ is admissible, and only the headings before
-        # it need eq. (12) to know whether one of them is (all of them when none is)
-        bound = 1.0 - np.prod(1.0 - probability_bound(rel, spread[None], self.safety_radius), axis=-1).min(axis=-1)
-        settled = np.flatnonzero(bound <= self.risk_bound)
-        first = int(settled[0]) if settled.size else len(headings)
+        # An upper bound on each rollout's risk first (point_risk.case_bound), heading by
+        # heading: the first heading whose bound is within δ is admissible, and only the
+        # headings before it need eq. (12) to know whether one of them is (all of them when
+        # none is)
+        first = first_bounded_heading(np.asarray(position, float), steps, direction, np.ascontiguousarray(ahead),
+                                      np.ascontiguousarray(spread), float(self.safety_radius), float(self.risk_bound))
         chosen = None
         if first:
             # one flat batch (the compiled fast path): every (candidate, time, obstacle) case
             # of the headings before it
-            rel = rel[:first]
+            future = position + steps[None, :, None] * direction[:first, None, :]  # (first, H, 2)
+            rel = ahead[None] - future[:, :, None, :]  # (first, H, N, 2)
             flat_cov = np.broadcast_to(spread[None], rel.shape[:-1] + (2, 2)).reshape(-1, 2, 2)
             p = collision_probability(rel.reshape(-1, 2), flat_cov, self.safety_radius).reshape(rel.shape[:-1])
             risk = 1.0 - np.prod(1.0 - p, axis=-1).min(axis=-1)  # worst time along each rollout

@@ -100,6 +100,33 @@ def _case_bounds(mu, cov, radius, out):
         out[i] = case_bound(mu[i, 0], mu[i, 1], cov[i, 0, 0], cov[i, 0, 1], cov[i, 1, 0], cov[i, 1, 1], radius)
 
 
+@numba.njit(cache=True)
+def first_bounded_heading(position, steps, direction, ahead, spread, radius, risk_bound):
+    """The first heading of a fan whose straight rollout is surely within ``risk_bound``:
+    the least c with 1 − min over times of Π over obstacles (1 − :func:`case_bound`) ≤ δ,
+    the rollout at ``position`` + ``steps``[h] · ``direction``[c] (H times, C headings), the
+    obstacles at ``ahead`` (T, N, 2) with ``spread`` (T, N, 2, 2), T = H or 1 (static);
+    C when none is. The headings after it are never looked at. The same operations, in
+    the same order, as :func:`probability_bound` over the whole fan and NumPy's product
+    over the obstacles (tests/test_planning.py)."""
+    C, H, N = direction.shape[0], steps.shape[0], ahead.shape[1]
+    for c in range(C):
+        worst = np.inf
+        for h in range(H):
+            t = h if ahead.shape[0] > 1 else 0
+            fx = position[0] + steps[h] * direction[c, 0]
+            fy = position[1] + steps[h] * direction[c, 1]
+            keep = 1.0
+            for n in range(N):
+                S = spread[t, n]
+                keep *= 1.0 - case_bound(ahead[t, n, 0] - fx, ahead[t, n, 1] - fy, S[0, 0], S[0, 1], S[1, 0], S[1, 1],
+                                         radius)
+            worst = min(worst, keep)
+        if 1.0 - worst <= risk_bound:
+            return c
+    return C
+
+
 def probability_bound(mu_rel, cov, radius) -> np.ndarray:
     """(...) :func:`case_bound` of each case: relative means ``mu_rel`` (..., 2) and
     covariances ``cov`` (..., 2, 2), broadcast, one ``radius``; one compiled pass."""

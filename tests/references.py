@@ -539,6 +539,20 @@ def python_tracking_metrics(rec, spans):
             "track_breaks": metrics.track_breaks(paired_ids), "false_tracks": len(false)}
 
 
+def whole_fan_first_bounded(position, steps, direction, ahead, spread, radius, risk_bound):
+    """``papf.planning.point_risk.first_bounded_heading`` as risk-sampling found it before:
+    the bound of every heading of the fan in NumPy (``probability_bound`` over the whole
+    (C, H, N) fan, its product over the obstacles and least over the times), then the
+    first heading within δ."""
+    from papf.planning.point_risk import probability_bound
+
+    future = position + steps[None, :, None] * direction[:, None, :]
+    rel = ahead[None] - future[:, :, None, :]
+    bound = 1.0 - np.prod(1.0 - probability_bound(rel, spread[None], radius), axis=-1).min(axis=-1)
+    settled = np.flatnonzero(bound <= risk_bound)
+    return int(settled[0]) if settled.size else len(direction)
+
+
 def bisection_level(values, start, goal):
     """The least bound under which the lattice has a path from ``start`` to ``goal`` over
     nodes with ``values`` at most it (the start always passable), as ``planning/route.py``

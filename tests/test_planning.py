@@ -282,8 +282,42 @@ def test_the_compiled_papf_step_refuses_a_case_beyond_the_certified_domain(exact
         ProbabilisticAPF(exact=exact).command(np.zeros(2), 0.0, np.array([30.0, 30.0]), np.array([[0.5, 0.0]]), cov, None)
 
 
+def test_the_fans_first_bounded_heading_is_the_whole_fans():
+    # heading by heading, stopping at the first within δ, against the bound of the whole
+    # fan in NumPy (tests/references.py): the same heading on static and moving fans of up
+    # to 30 obstacles, and the same bounds bit for bit (the heading moves with δ set at them)
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from references import whole_fan_first_bounded
+
+    from papf.planning.point_risk import first_bounded_heading, probability_bound
+
+    rng = np.random.default_rng(5)
+    reached = set()
+    for trial in range(600):
+        n, C, H = int(rng.integers(1, 31)), 36, 6
+        position = rng.uniform(0, 30, 2)
+        headings = rng.uniform(-np.pi, np.pi) + np.linspace(-np.pi, np.pi, C, endpoint=False)
+        direction = np.stack([np.cos(headings), np.sin(headings)], axis=-1)
+        steps = rng.uniform(0.5, 2.0) * np.arange(1, H + 1) / H * 3.0
+        T = H if trial % 2 else 1
+        ahead = position + rng.normal(size=(T, n, 2)) * rng.uniform(2, 15)
+        a = rng.normal(size=(T, n, 2, 2)) * rng.uniform(0.05, 2.0)
+        spread = a @ np.swapaxes(a, -1, -2) + 0.01 * np.eye(2)
+        future = position + steps[None, :, None] * direction[:, None, :]
+        bounds = 1.0 - np.prod(1.0 - probability_bound(ahead[None] - future[:, :, None, :], spread[None], 5.0),
+                               axis=-1).min(axis=-1)
+        for delta in (0.05, float(rng.choice(bounds))):  # δ set at one of the bounds: equality decides
+            got = first_bounded_heading(position, steps, direction, ahead, spread, 5.0, delta)
+            assert got == whole_fan_first_bounded(position, steps, direction, ahead, spread, 5.0, delta), (trial, delta)
+            reached.add(min(got, 2) if got < C else "none")
+    assert reached == {0, 1, 2, "none"}
+
+
 def test_risk_sampling_settled_by_the_bound_chooses_the_heading_of_every_heading_computed():
-    # the first heading whose upper bound (point_risk.probability_bound) is within δ is
+    # the first heading whose upper bound (point_risk.first_bounded_heading) is within δ is
     # taken without eq. (12); against the step that computes every heading
     # (tests/references.py), on static and moving estimates, in free space and among
     # obstacles, where no heading is admissible too
