@@ -6,6 +6,7 @@ Every planner implements the :class:`papf.core.planner.Planner` protocol (``Comm
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -123,6 +124,16 @@ class ClassicAPF(Planner):
         return Command(potentials.heading_from_force(force, heading), force, None)
 
 
+@functools.lru_cache(maxsize=16)
+def _fan_offsets(candidates: int) -> np.ndarray:
+    """A fan's heading offsets from the goal direction over the full circle, the closest to
+    the goal first (read-only: shared by every step of every planner of that size)."""
+    offsets = np.linspace(-np.pi, np.pi, candidates, endpoint=False)
+    offsets = offsets[np.argsort(np.abs(offsets), kind="stable")]
+    offsets.setflags(write=False)
+    return offsets
+
+
 @dataclass(frozen=True)
 class RiskSampling(Planner):
     """A risk-bounded sampling baseline (the "discretised commands" family of the paper's
@@ -172,9 +183,7 @@ class RiskSampling(Planner):
         check_estimates(position, goal, means, covs)
         to_goal = np.asarray(goal, float) - np.asarray(position, float)
         goal_heading = float(np.arctan2(to_goal[1], to_goal[0]))
-        offsets = np.linspace(-np.pi, np.pi, int(self.candidates), endpoint=False)
-        offsets = offsets[np.argsort(np.abs(offsets), kind="stable")]  # closest to the goal first
-        headings = goal_heading + offsets
+        headings = goal_heading + _fan_offsets(int(self.candidates))
         if not len(means):
             return Command(goal_heading, to_goal, _NO_OBSTACLES)
         p_now, _ = potentials.relative_risk(position, means, covs, self.safety_radius)
