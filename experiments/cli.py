@@ -202,17 +202,17 @@ def _paper_job(directory: str) -> str:
 
 def _main_job_follow_ups(out: Path, *, workers: int) -> None:
     """After the built-in grid: its summary, its figures and the paper's reproduction,
-    printed in that order. The figures (in two halves) and the paper are made in up to
-    ``workers`` processes while this one writes the summary, so that they take about the
-    time of the longest of them, not of their sum (``workers`` 0: all here, one after the
-    other)."""
-    jobs = [(_figures_job, str(out), ("scenarios",)), (_figures_job, str(out), ("difficulty", "reliability")),
-            (_paper_job, str(out / "paper"))]
+    printed in that order. The two halves of the figures are drawn in up to ``workers``
+    processes while this one writes the summary and reproduces the paper, so that the
+    three take about the time of the longest, not of their sum (``workers`` 0: all here,
+    one after the other)."""
+    jobs = [(_figures_job, str(out), ("scenarios",)), (_figures_job, str(out), ("difficulty", "reliability"))]
     summary = argparse.Namespace(dir=str(out), by=None, compare=("papf", "apf"), column="planner.name",
                                  metric="violation_depth_m", pool=False)
     if workers < 1:
         _grid_summary(summary)
-        results = [job(*job_args) for job, *job_args in jobs]
+        figures = [job(*job_args) for job, *job_args in jobs]
+        paper = _paper_job(str(out / "paper"))
     else:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
@@ -222,9 +222,9 @@ def _main_job_follow_ups(out: Path, *, workers: int) -> None:
                                  mp_context=multiprocessing.get_context("spawn")) as pool:
             futures = [pool.submit(job, *job_args) for job, *job_args in jobs]
             _grid_summary(summary)
-            results = [future.result() for future in futures]
-    figures, more, paper = results
-    print(f"wrote {len(figures) + len(more)} figures to {out / 'figures'}")
+            paper = _paper_job(str(out / "paper"))
+            figures = [future.result() for future in futures]
+    print(f"wrote {sum(len(files) for files in figures)} figures to {out / 'figures'}")
     print(paper, end="")
 
 
