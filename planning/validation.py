@@ -156,6 +156,10 @@ def check_estimates(position, goal, means, covs) -> None:
     estimates whose means are finite and whose covariances are symmetric positive
     definite (a ValueError naming the first bad one, as eq. (12) itself would)."""
     for value, name in ((position, "position"), (goal, "goal")):
+        if type(value) is np.ndarray and value.shape == (2,) and value.dtype == np.float64:  # once a step: scalars
+            x, y = value.tolist()
+            if math.isfinite(x) and math.isfinite(y):
+                continue
         array = np.asarray(value, dtype=float)
         if array.shape != (2,) or not np.all(np.isfinite(array)):
             raise ValueError(f"{name} must be two finite numbers, got {value!r}")

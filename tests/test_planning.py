@@ -357,3 +357,18 @@ def test_risk_sampling_settled_by_the_bound_chooses_the_heading_of_every_heading
     a = rng.normal(size=(5000, 2, 2))
     cov = a @ np.swapaxes(a, 1, 2) + 0.05 * np.eye(2)
     assert np.all(probability_bound(mu, cov, 5.0) >= collision_probability(mu, cov, 5.0))
+
+
+def test_check_estimates_names_a_position_or_goal_that_is_not_two_finite_numbers():
+    # the float (2,) arrays of every step take a scalar path; anything else NumPy's
+    from papf.planning.validation import check_estimates
+
+    means, covs = np.array([[5.0, 5.0]]), np.eye(2)[None]
+    check_estimates(np.zeros(2), [30.0, 30.0], means, covs)  # a list goal is fine
+    check_estimates(np.zeros(2, np.float32), np.ones(2), means, covs)
+    for position, goal, name in ((np.array([np.nan, 0.0]), np.ones(2), "position"),
+                                 (np.zeros(2), np.array([0.0, np.inf]), "goal"),
+                                 (np.zeros(3), np.ones(2), "position"), ([0.0, float("nan")], np.ones(2), "position"),
+                                 (np.zeros(2), np.array([1.0, -np.inf], np.float32), "goal")):
+        with pytest.raises(ValueError, match=f"^{name} must be two finite numbers"):
+            check_estimates(position, goal, means, covs)
