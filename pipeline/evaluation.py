@@ -9,38 +9,17 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from scipy.optimize import linear_sum_assignment
 
 from papf.pipeline import descriptors, metrics, schema
 from papf.pipeline.spans import PackedSpans, pack, step_fill, tracking_sums
 
 
-def pair_estimates(estimates, truth: np.ndarray) -> list[tuple[int, int, int]]:
-    """(obstacle, estimate index, index among the confirmed) for each paired obstacle: the
-    confirmed track assigned to it by least total distance (as tracking metrics such as
-    OSPA pair estimates with truths), so that two tracks that swap obstacles are each
-    scored against the obstacle they are at. The oracle's one estimate per obstacle, in
-    order, is paired as given."""
-    n = len(truth)
-    confirmed = np.flatnonzero(estimates.confirmed)
-    if len(estimates) == n == confirmed.size and np.array_equal(estimates.labels, np.arange(n)):
-        return [(i, i, i) for i in range(n)]
-    if confirmed.size and n:
-        gap = np.hypot(*(truth[:, None, :] - estimates.means[confirmed][None, :, :]).transpose(2, 0, 1))
-        rows, cols = linear_sum_assignment(gap)
-        return [(int(i), int(confirmed[c]), int(c)) for i, c in zip(rows, cols)]
-    return []
-
-
-def union_risk(p) -> float:
-    """p_any = 1 − Π(1 − p_i) of one step's probabilities."""
-    return 1.0 - math.prod(1.0 - float(v) for v in p)
-
-
 def paired_spans(rec) -> PackedSpans:
     """The spans of steps over which the estimates did not change, each paired at its
-    first step (:func:`pair_estimates`); a sequence of (first step, end, estimates, pairs),
-    its arrays packed for the compiled loops of :mod:`papf.pipeline.spans`."""
+    first step: each obstacle with the confirmed track assigned to it by least total
+    distance (the oracle's estimates as given); a sequence of (first step, end, estimates,
+    pairs), pairs as (obstacle, estimate index, index among the confirmed), its arrays
+    packed for the compiled loops of :mod:`papf.pipeline.spans`."""
     return pack(rec)
 
 
@@ -80,7 +59,7 @@ class StepArrays:
 
 def step_arrays(rec, paired: PackedSpans | None = None) -> StepArrays:
     """:class:`StepArrays` of a recording (``paired`` as made by :func:`paired_spans`);
-    p_any is :func:`union_risk` of each step, Π(1 − p_i) taken in the estimates' order."""
+    p_any = 1 − Π(1 − p_i) of each step's probabilities, taken in the estimates' order."""
     p = paired_spans(rec) if paired is None else paired
     rows = rec.rows
     step_p = [np.asarray(v, float).reshape(-1) for v in rec.p[:rows]]

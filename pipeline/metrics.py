@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 import pandas as pd
-from scipy.optimize import linear_sum_assignment
 
 from papf.core.angles import wrap_angle
+from papf.pipeline.assignment import least_cost_assignment
 from papf.pipeline.path_risk import path_probability
 
 
@@ -118,48 +119,49 @@ OSPA_CUTOFF = 5.0
 OSPA_ORDER = 2
 
 
-def _assignment_cost(truth: np.ndarray, means: np.ndarray, c: float, p: int) -> float:
-    """The least total min(d, c)^p over assignments of the smaller set into the larger."""
-    d = np.hypot(truth[:, None, 0] - means[None, :, 0], truth[:, None, 1] - means[None, :, 1])
-    cost = np.minimum(d, c) ** p
-    rows, cols = linear_sum_assignment(cost)
-    return float(cost[rows, cols].sum())
+@numba.njit(cache=True)
+def ospa_gospa_kernel(truth, means, c, order):
+    """(OSPA, GOSPA) between ``truth`` (n, 2) and ``means`` (m, 2), compiled, from one least
+    total Σ min(d, c)^p (:func:`papf.pipeline.assignment.least_cost_assignment`): both
+    minimise the same cost (GOSPA with α = 2 counts a pair beyond c as a miss and a false
+    track, c^p/2 each: the same cost), so one assignment gives both."""
+    n, m = truth.shape[0], means.shape[0]
+    if n == 0 and m == 0:
+        return 0.0, 0.0
+    if n == 0 or m == 0:
+        return c, (c**order / 2 * (n + m)) ** (1.0 / order)
+    cost = np.empty((n, m))
+    for i in range(n):
+        for q in range(m):
+            cost[i, q] = min(np.hypot(truth[i, 0] - means[q, 0], truth[i, 1] - means[q, 1]), c) ** order
+    rows, cols = least_cost_assignment(cost)
+    total = 0.0
+    for q in range(rows.shape[0]):
+        total += cost[rows[q], cols[q]]
+    return (((total + c**order * abs(n - m)) / max(n, m)) ** (1.0 / order),
+            (total + c**order / 2 * abs(n - m)) ** (1.0 / order))
+
+
+def ospa_and_gospa(truth: np.ndarray, means: np.ndarray, c: float = OSPA_CUTOFF, p: int = OSPA_ORDER):
+    """(:func:`ospa`, :func:`gospa`) from one assignment (:func:`ospa_gospa_kernel`)."""
+    truth = np.ascontiguousarray(np.asarray(truth, float).reshape(-1, 2))
+    means = np.ascontiguousarray(np.asarray(means, float).reshape(-1, 2))
+    ospa_value, gospa_value = ospa_gospa_kernel(truth, means, float(c), int(p))
+    return float(ospa_value), float(gospa_value)
 
 
 def ospa(truth: np.ndarray, means: np.ndarray, c: float = OSPA_CUTOFF, p: int = OSPA_ORDER) -> float:
     """OSPA distance (Schuhmacher, Vo & Vo 2008) between the true positions (n, 2) and the
     estimated ones (m, 2) [m]: ((min Σ min(d, c)^p + c^p |n − m|) / max(n, m))^(1/p);
     0 when both are empty, c when one is."""
-    n, m = len(truth), len(means)
-    if n == 0 and m == 0:
-        return 0.0
-    if n == 0 or m == 0:
-        return float(c)
-    total = _assignment_cost(truth, means, c, p)
-    return float(((total + c**p * abs(n - m)) / max(n, m)) ** (1.0 / p))
+    return ospa_and_gospa(truth, means, c, p)[0]
 
 
 def gospa(truth: np.ndarray, means: np.ndarray, c: float = OSPA_CUTOFF, p: int = OSPA_ORDER) -> float:
     """GOSPA distance with α = 2 (Rahmathullah, García-Fernández & Svensson 2017) [m]:
     (min Σ min(d, c)^p + c^p/2 (missed + false))^(1/p), not normalised by the set sizes,
     so that a missed obstacle and a false track each cost c^p/2."""
-    n, m = len(truth), len(means)
-    if n == 0 or m == 0:
-        return float((c**p / 2 * (n + m)) ** (1.0 / p))
-    total = _assignment_cost(truth, means, c, p)
-    return float((total + c**p / 2 * abs(n - m)) ** (1.0 / p))
-
-
-def ospa_and_gospa(truth: np.ndarray, means: np.ndarray, c: float = OSPA_CUTOFF, p: int = OSPA_ORDER):
-    """(:func:`ospa`, :func:`gospa`) from one assignment: both minimise the same Σ min(d, c)^p
-    (GOSPA with α = 2 counts a pair beyond c as a miss and a false track, c^p/2 each: the
-    same cost), so the episode's metrics solve it once a span instead of twice."""
-    n, m = len(truth), len(means)
-    if n == 0 or m == 0:
-        return ospa(truth, means, c, p), gospa(truth, means, c, p)
-    total = _assignment_cost(truth, means, c, p)
-    return (float(((total + c**p * abs(n - m)) / max(n, m)) ** (1.0 / p)),
-            float((total + c**p / 2 * abs(n - m)) ** (1.0 / p)))
+    return ospa_and_gospa(truth, means, c, p)[1]
 
 
 def track_breaks(paired_ids: np.ndarray) -> int:

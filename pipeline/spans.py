@@ -18,6 +18,7 @@ import numba
 import numpy as np
 
 from papf.pipeline.assignment import least_cost_assignment
+from papf.pipeline.metrics import ospa_gospa_kernel
 
 
 @dataclass(frozen=True)
@@ -59,7 +60,7 @@ class PackedSpans:
 
 
 def pack(rec) -> PackedSpans:
-    """The recording's spans, paired (:func:`papf.pipeline.evaluation.pair_estimates`)."""
+    """The recording's spans, each paired at its first step (:func:`_pairs`)."""
     starts = np.array([start for start, _ in rec.spans], np.int64)
     ends = np.append(starts[1:], rec.rows).astype(np.int64)
     estimates = [e for _, e in rec.spans]
@@ -96,9 +97,11 @@ def _confirmed_rows(confirmed, lo, hi):
 
 @numba.njit(cache=True)
 def _pairs(truth, offsets, means, confirmed, labels):
-    """pair_j, pair_c of every span: the least total distance from the span's first-step
-    truth (S, n, 2) to its confirmed means, or, for the oracle's one estimate per obstacle in
-    order, the identity."""
+    """pair_j, pair_c of every span: each obstacle's confirmed track, assigned by least total
+    distance from the span's first-step truth (S, n, 2) to its confirmed means (as tracking
+    metrics such as OSPA pair estimates with truths), so that two tracks that swap
+    obstacles are each scored against the obstacle they are at; the oracle's one estimate
+    per obstacle, in order, is paired as given."""
     S, n = truth.shape[0], truth.shape[1]
     pair_j = np.full((S, n), -1, np.int64)
     pair_c = np.full((S, n), -1, np.int64)
@@ -164,31 +167,10 @@ def step_fill(starts, ends, offsets, means, covs, confirmed, pair_j, pair_c, p_f
 
 
 @numba.njit(cache=True)
-def _ospa_gospa(truth, means, conf, lo, k, c, order):
-    """(OSPA, GOSPA) of :func:`papf.pipeline.metrics.ospa_and_gospa` between ``truth`` (n, 2)
-    and the confirmed means ``means[lo + conf[:k]]``."""
-    n = truth.shape[0]
-    if n == 0 and k == 0:
-        return 0.0, 0.0
-    if n == 0 or k == 0:
-        return c, (c**order / 2 * (n + k)) ** (1.0 / order)
-    cost = np.empty((n, k))
-    for i in range(n):
-        for q in range(k):
-            d = np.hypot(truth[i, 0] - means[lo + conf[q], 0], truth[i, 1] - means[lo + conf[q], 1])
-            cost[i, q] = min(d, c) ** order
-    rows, cols = least_cost_assignment(cost)
-    total = 0.0
-    for q in range(rows.shape[0]):
-        total += cost[rows[q], cols[q]]
-    return (((total + c**order * abs(n - k)) / max(n, k)) ** (1.0 / order),
-            (total + c**order / 2 * abs(n - k)) ** (1.0 / order))
-
-
-@numba.njit(cache=True)
 def tracking_sums(truth, starts, ends, offsets, means, confirmed, labels, pair_j, first_step, c, order):
     """For :func:`papf.pipeline.evaluation.tracking_metrics`: the sums of OSPA and GOSPA
-    over the steps from ``first_step`` (one value for a span whose truth does not move),
+    (:func:`papf.pipeline.metrics.ospa_gospa_kernel`) over the steps from ``first_step``
+    (one value for a span whose truth does not move),
     the id row of each obstacle's paired track per step (as indices into the flat arrays,
     −1 none), and which estimates were confirmed, paired with no obstacle and last
     detected from clutter."""
@@ -219,12 +201,12 @@ def tracking_sums(truth, starts, ends, offsets, means, confirmed, labels, pair_j
                 if truth[step, i, 0] != truth[first, i, 0] or truth[step, i, 1] != truth[first, i, 1]:
                     static = False
         if static:
-            ospa, gospa = _ospa_gospa(truth[first], means, conf, lo, k, c, order)
+            ospa, gospa = ospa_gospa_kernel(truth[first], means[lo + conf[:k]], c, order)
             ospa_sum += (end - start) * ospa
             gospa_sum += (end - start) * gospa
         else:
             for step in range(start, end):
-                ospa, gospa = _ospa_gospa(truth[step], means, conf, lo, k, c, order)
+                ospa, gospa = ospa_gospa_kernel(truth[step], means[lo + conf[:k]], c, order)
                 ospa_sum += ospa
                 gospa_sum += gospa
     return ospa_sum, gospa_sum, paired, false

@@ -450,7 +450,7 @@ def every_heading_risk_sampling(**params):
 def step_arrays_per_step(rec, spans=None):
     """``papf.pipeline.evaluation.step_arrays`` as it was before the p_i of a span were
     stacked: each step's p_i copied and its union risk taken one step at a time."""
-    from papf.pipeline.evaluation import StepArrays, paired_spans, union_risk
+    from papf.pipeline.evaluation import StepArrays, paired_spans
 
     rows, n = rec.rows, rec.n
     est = np.full((rows, n, 2), np.nan)
@@ -467,11 +467,34 @@ def step_arrays_per_step(rec, spans=None):
     return StepArrays(est, est_cov, p, tracks, p_any)
 
 
+def pair_estimates(estimates, truth):
+    """(obstacle, estimate index, index among the confirmed) for each paired obstacle, as
+    ``papf.pipeline.evaluation`` paired one span before its loops were compiled: SciPy's
+    assignment of the confirmed tracks by least total distance, or the oracle's estimates
+    as given."""
+    from scipy.optimize import linear_sum_assignment
+
+    n = len(truth)
+    confirmed = np.flatnonzero(estimates.confirmed)
+    if len(estimates) == n == confirmed.size and np.array_equal(estimates.labels, np.arange(n)):
+        return [(i, i, i) for i in range(n)]
+    if confirmed.size and n:
+        gap = np.hypot(*(truth[:, None, :] - estimates.means[confirmed][None, :, :]).transpose(2, 0, 1))
+        rows, cols = linear_sum_assignment(gap)
+        return [(int(i), int(confirmed[c]), int(c)) for i, c in zip(rows, cols)]
+    return []
+
+
+def union_risk(p) -> float:
+    """p_any = 1 − Π(1 − p_i) of one step's probabilities, one step at a time."""
+    import math
+
+    return 1.0 - math.prod(1.0 - float(v) for v in p)
+
+
 def python_paired_spans(rec):
     """``papf.pipeline.evaluation.paired_spans`` before its loops were compiled: a list of
-    (first step, end, estimates, ``pair_estimates``) made one span at a time."""
-    from papf.pipeline.evaluation import pair_estimates
-
+    (first step, end, estimates, :func:`pair_estimates`) made one span at a time."""
     ends = [start for start, _ in rec.spans[1:]] + [rec.rows]
     return [(start, end, estimates, pair_estimates(estimates, rec.truth[start]))
             for (start, estimates), end in zip(rec.spans, ends)]

@@ -214,3 +214,12 @@ def test_ospa_and_gospa_by_hand_and_from_one_assignment():
     for _ in range(300):
         t, m = rng.normal(0, 6, (rng.integers(0, 5), 2)), rng.normal(0, 6, (rng.integers(0, 5), 2))
         assert ospa_and_gospa(t, m) == (ospa(t, m), gospa(t, m))
+        # the definitions, with SciPy's assignment: the compiled one finds the same least cost
+        if len(t) and len(m):
+            from scipy.optimize import linear_sum_assignment
+
+            cost = np.minimum(np.hypot(t[:, None, 0] - m[None, :, 0], t[:, None, 1] - m[None, :, 1]), 5.0) ** 2
+            rows, cols = linear_sum_assignment(cost)
+            total, gap = cost[rows, cols].sum(), abs(len(t) - len(m))
+            assert ospa(t, m) == pytest.approx(math.sqrt((total + 25 * gap) / max(len(t), len(m))), rel=1e-14)
+            assert gospa(t, m) == pytest.approx(math.sqrt(total + 25 / 2 * gap), rel=1e-14)
