@@ -370,6 +370,7 @@ def stop_executor(executor) -> None:
     """Shut an executor down now: cancel what has not started, and end the worker
     processes of a process pool (which would otherwise finish their runs unwatched)."""
     processes = list((getattr(executor, "_processes", None) or {}).values())
+    manager = getattr(executor, "_executor_manager_thread", None)  # shutdown forgets it
     try:
         executor.shutdown(wait=False, cancel_futures=True)
     except TypeError:  # an executor without cancel_futures
@@ -379,6 +380,11 @@ def stop_executor(executor) -> None:
             process.terminate()
     for process in processes:
         process.join(timeout=5)
+    # let the pool's manager thread finish closing its wake-up pipe: otherwise, at exit,
+    # concurrent.futures may write to that pipe while the thread closes it (a traceback
+    # on stderr after the grid has stopped cleanly)
+    if manager is not None and manager.is_alive():
+        manager.join(timeout=5)
 
 
 def run_grid(spec: GridSpec, out, *, executor=None, force=False, retry_failed=False, progress=True,

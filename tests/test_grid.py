@@ -513,6 +513,20 @@ def test_a_killed_worker_costs_at_most_its_runs(tmp_path, uninterrupted):
     assert (runs.loc[~ok, "error"].str.contains("died")).all()
 
 
+def test_stop_executor_waits_for_the_pool_to_close_its_wake_up_pipe():
+    """CI once saw, after a clean SIGTERM stop, concurrent.futures' exit hook write to the
+    pool's wake-up pipe while its manager thread closed it ("Bad file descriptor" on
+    stderr). stop_executor now returns only after that thread has ended."""
+    for _ in range(3):
+        pool = ProcessPoolExecutor(max_workers=2)
+        futures = [pool.submit(time.sleep, 5) for _ in range(4)]
+        time.sleep(0.3)  # the workers have started
+        manager, wakeup = pool._executor_manager_thread, pool._executor_manager_thread_wakeup
+        runner_module.stop_executor(pool)
+        assert not manager.is_alive() and wakeup._closed
+        assert all(future.cancelled() or future.done() for future in futures)
+
+
 def test_sigterm_stops_the_workers_and_leaves_a_resumable_directory(tmp_path, uninterrupted):
     spec, expected = uninterrupted
     out = tmp_path / "term"
