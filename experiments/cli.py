@@ -72,8 +72,14 @@ def _list(args) -> int:
 # its stack, and every process's event loop wakes every 20 ms to time itself and every
 # 0.5 s to read the system's counters, for a dashboard a local grid does not show
 # (benchmarks/grid_throughput.py measures the cluster with and without these settings).
+# Dask's nanny also starts each worker with MALLOC_TRIM_THRESHOLD_=65536, which turns off
+# glibc's adaptive mmap threshold: every NumPy array above 128 KiB is then mapped and
+# unmapped afresh, and the runs took 5-9 % longer (twice the page faults); the threads
+# variables it sets are kept.
 LOCAL_CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
-                        "distributed.admin.system-monitor.interval": "5s"}
+                        "distributed.admin.system-monitor.interval": "5s",
+                        "distributed.nanny.pre-spawn-environ": {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1,
+                                                                "OPENBLAS_NUM_THREADS": 1}}
 
 
 def _executor(args):
@@ -109,7 +115,9 @@ def _executor(args):
             close()
             raise CommandLineError(f"papf: a Dask worker cannot import papf: {type(err).__name__}: {err}") from None
 
-        return client.get_executor(), close
+        # pure=False: a key from a fresh uuid, not from tokenizing every chunk of run tasks
+        # (which cost the client a tenth of a core), and a retried chunk is a new task
+        return client.get_executor(pure=False), close
     workers = os.cpu_count() or 1 if args.workers is None else args.workers
     if workers < 0:
         raise CommandLineError(f"papf: --workers must be >= 0, got {workers}")

@@ -165,3 +165,25 @@ def test_the_main_jobs_follow_ups_print_and_write_the_same_in_workers_as_here(tm
     assert lines[-1].startswith("wrote 44 runs to OUT/paper/paper_runs.parquet")  # the paper's, last
     assert any(line.startswith(f"wrote {sum('figures/' in f for f in files[0])} figures to OUT/figures") for line in lines)
     assert "figures/" in " ".join(files[0]) and "paper/fig4_case2_paths.png" in files[0]
+
+
+def test_dask_local_tasks_are_impure_and_the_workers_keep_glibcs_adaptive_malloc():
+    """--dask local's executor: every submission its own task (no tokenizing of the run
+    tasks, and a resubmitted chunk is not the finished one), and workers started without
+    Dask's MALLOC_TRIM_THRESHOLD_ (which slowed the runs by 5-9 %), their BLAS threads at 1."""
+    import operator
+    import os
+
+    from papf.experiments.cli import _executor, build_parser
+
+    executor, close = _executor(build_parser().parse_args(["grid", "run", "--out", "unused", "--dask", "local"]))
+    try:
+        first, second = executor.submit(operator.add, 2, 3), executor.submit(operator.add, 2, 3)
+        assert first.result(timeout=60) == second.result(timeout=60) == 5
+        assert len({future.key for future in executor._futures}) == 2
+        environments = executor._client.run(lambda: (os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+                                                     os.environ.get("OPENBLAS_NUM_THREADS")))
+        assert len(environments) == (os.cpu_count() or 1)
+        assert all(value == (None, "1") for value in environments.values()), environments
+    finally:
+        close()
