@@ -4,7 +4,11 @@ Dask ``local``; Dask's default worker settings beside those ``--dask local`` use
 runner's peak memory for 2·10³ against 10⁴ runs (it streams
 shards to disk, so memory must not grow with the number of runs).
 
-Run: ``.venv/bin/python benchmarks/grid_throughput.py`` (about 12 minutes).
+Also Dask ``local`` as the CLI now sets it up beside the code path before (pure tasks,
+whose arguments the client tokenized, and Dask's nanny environment with
+MALLOC_TRIM_THRESHOLD_).
+
+Run: ``.venv/bin/python benchmarks/grid_throughput.py`` (about 9 minutes).
 """
 
 from __future__ import annotations
@@ -91,6 +95,56 @@ def dask_settings(replicates) -> str:
             f"{ours:6.0f} runs/s ({ours / default:.2f}x; best of two each, in turn)")
 
 
+PREVIOUS_DASK = """
+import sys, dask
+from pathlib import Path
+from dask.distributed import Client, LocalCluster
+from papf.experiments.cli import LOCAL_CLUSTER_CONFIG
+from papf.experiments.runner import run_grid
+from papf.experiments.spec import load_spec
+
+def _import_runner():
+    import papf.experiments.runner  # noqa: F401
+
+if __name__ == "__main__":
+    spec, out, variant = sys.argv[1:]
+    config = dict(LOCAL_CLUSTER_CONFIG)
+    if variant == "previous":  # Dask's own nanny environment (MALLOC_TRIM_THRESHOLD_=65536)
+        del config["distributed.nanny.pre-spawn-environ"]
+    with dask.config.set(config):
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
+    client = Client(cluster)
+    client.run(_import_runner)
+    executor = client.get_executor() if variant == "previous" else client.get_executor(pure=False)
+    report = run_grid(load_spec(spec), out, executor=executor, progress=False)
+    print(report.line())
+    client.close()
+    cluster.close()
+"""
+
+
+def dask_beside_previous(replicates, repeat=2) -> str:
+    """Dask ``local`` as the CLI now sets it up (impure tasks, the nanny's
+    MALLOC_TRIM_THRESHOLD_ dropped) beside the code path before (``get_executor()``, whose
+    tasks are pure, so the client tokenizes every chunk, and Dask's nanny environment), on
+    the same grid, in turn, best of ``repeat`` each (runs/s on the runner's clock)."""
+    rates = {}
+    with tempfile.TemporaryDirectory() as folder:
+        spec, script = Path(folder) / "spec.toml", Path(folder) / "previous_dask.py"
+        spec.write_text(SPEC.format(replicates=replicates))
+        script.write_text(PREVIOUS_DASK)
+        for k, variant in enumerate(("now", "previous") * repeat):
+            done = subprocess.run([sys.executable, str(script), str(spec), str(Path(folder) / f"out{k}"), variant],
+                                  capture_output=True, text=True)
+            if done.returncode:
+                raise SystemExit(done.stderr)
+            seconds = float(done.stdout.split(" skipped in ")[1].split(" s;")[0])
+            rates.setdefault(variant, []).append(10 * replicates / seconds)
+    now, previous = max(rates["now"]), max(rates["previous"])
+    return (f"  Dask local as set up now {now:6.0f} runs/s, the code path before (pure tasks, Dask's nanny "
+            f"environment) {previous:6.0f} runs/s ({now / previous:.2f}x; best of {repeat} each, in turn)")
+
+
 def main():
     replicates = 1000  # 10 cells × 1000 = 10⁴ runs
     ceiling = machine_ceiling()
@@ -106,6 +160,7 @@ def main():
           f"ceiling; {on_dask / two:.2f}x the pool; the whole command, the cluster's start-up included, "
           f"{dask_whole / one_whole:.2f}x)")
     print(dask_settings(replicates))
+    print(dask_beside_previous(replicates))
     _, rss_small, _ = run(replicates // 5, "--workers", "2")
     print(f"  runner peak memory: {rss_small:.0f} MiB for {2 * replicates:,} runs, {rss_big:.0f} MiB for {10 * replicates:,}")
 
