@@ -137,6 +137,54 @@ def split_by_method(label, mu, cov, radius):
           f"the rest by the general method at {per_case['general method'] * 1e6:.2f} us a case")
 
 
+def chord_rule_stages(label, mu, cov, radius):
+    """On the cases of a batch that take the chord rule (not certified by the ray rule, not
+    in the far field): its time per case up to the mode, up to the window's ends, and
+    whole (the rest is the nested trapezoid rule; the adaptive rule where that does not
+    certify), each a compiled loop over those cases, best of 3."""
+    import math
+
+    import numba
+
+    from papf.planning import chords, general, rays
+    from papf.planning.collision import _prepare
+
+    _, m, c, r = _prepare(mu, cov, radius)
+    out, certified = np.empty(len(r)), np.empty(len(r), bool)
+    rays.probability(m, c, r, False, out, certified)
+    frames = np.array([general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1], c[i, 1, 1], r[i])
+                       for i in np.flatnonzero(~certified)])
+    R, sa, sb, da, db, edge = (frames[:, k] for k in (1, 2, 3, 6, 7, 9))
+    keep = edge * edge <= 2.0 * sb * sb * general.FAR_EXPONENT
+    args = tuple(np.ascontiguousarray(a[keep]) for a in (R, sa, sb, da, db))
+
+    @numba.njit
+    def stages(R, sa, sb, da, db, upto):
+        total = 0.0
+        for i in range(R.shape[0]):
+            if upto == 3:
+                total += chords.probability(R[i], sa[i], sb[i], da[i], db[i])[0]
+                continue
+            c = min(max(da[i], -R[i]), R[i])
+            lo, hi = min(c, 0.0), max(c, 0.0)
+            t_mode, peak = chords._mode(lo, hi, R[i], sa[i], sb[i], da[i], db[i])
+            total += t_mode
+            if upto == 2:
+                level = peak - chords.DROP
+                reach = (math.sqrt(2.0 * chords.DROP) + 1.0) * sa[i]
+                total += chords._window_end(t_mode, min(R[i], hi + reach), level, R[i], sa[i], sb[i], da[i], db[i])
+                total += chords._window_end(t_mode, max(-R[i], lo - reach), level, R[i], sa[i], sb[i], da[i], db[i])
+        return total
+
+    per_case = {}
+    for upto in (1, 2, 3):
+        stages(*(a[:10] for a in args), upto)
+        per_case[upto] = best_of(lambda: stages(*args, upto), repeat=3) / len(args[0]) * 1e6
+    print(f"{label:<34s} {len(args[0]):12,d} cases take the chord rule: {per_case[3]:.2f} us a case, of which the "
+          f"mode {per_case[1]:.2f}, the window's ends {per_case[2] - per_case[1]:.2f} and the integral "
+          f"{per_case[3] - per_case[2]:.2f}")
+
+
 def three_obstacle_calls(label, mu, cov, radius, calls=2000):
     """One call with three cases (consecutive triples of the batch, each radius its own),
     papf beside the plain chord quadrature on the same triple [µs]."""
@@ -173,6 +221,7 @@ def main():
     beside_peers("accuracy domain (hard cases)", *domain)
     split_by_method("elongated, by method", *elongated)
     split_by_method("accuracy domain, by method", *domain)
+    chord_rule_stages("elongated, the chord rule's stages", *elongated)
     three_obstacle_calls("elongated", *(a[:6000] for a in elongated))
     three_obstacle_calls("accuracy domain", *(a[:6000] for a in domain))
     tracked = tracked_cases(rng, 20_000)
