@@ -185,6 +185,54 @@ def chord_rule_stages(label, mu, cov, radius):
           f"{per_case[3] - per_case[2]:.2f}")
 
 
+def risk_sampling_rollout_cases(seed=3, max_steps=900):
+    """The eq. (12) cases a case-2 risk-sampling episode with the EKF in the loop asks for
+    (its rollouts' points against the tracks' beliefs), recorded from the planner's calls."""
+    import papf.planning.planners as planners
+    from papf.tracking import make_tracker
+
+    calls, original = [], planners.collision_probability
+
+    def recording(mu, cov, radius):
+        calls.append((np.array(mu), np.array(cov), np.full(len(mu), float(radius))))
+        return original(mu, cov, radius)
+
+    planners.collision_probability = recording
+    try:
+        run_episode(get_scenario("paper-case2"), make_planner("risk-sampling"), seed=seed,
+                    tracker=make_tracker("ekf"), max_steps=max_steps)
+    finally:
+        planners.collision_probability = original
+    return tuple(np.concatenate([call[k] for call in calls]) for k in range(3))
+
+
+def general_beside_previous(label, mu, cov, radius):
+    """On the cases of a batch the ray rule does not certify: the general method now beside
+    the code path before it went straight to q where a bound puts p above 0.995
+    (tests/references.py previous_general_probability), in turn, best of 3 each; the values
+    asserted equal, bit for bit."""
+    from papf.planning import rays
+    from papf.planning.general import SURELY_INSIDE
+    from references import previous_general_probability
+
+    _, m, c, r = _prepare(mu, cov, radius)
+    out, certified = np.empty(len(r)), np.empty(len(r), bool)
+    rays.probability(m, c, r, False, out, certified)
+    rows = np.flatnonzero(~certified)
+    m, c, r = m[rows], c[rows], r[rows]
+    assert np.array_equal(probability_of_all(m, c, r, False), previous_general_probability(m, c, r), equal_nan=True)
+    times = {"now": [], "before": []}
+    for _ in range(3):
+        times["now"].append(best_of(lambda: probability_of_all(m, c, r, False), repeat=1))
+        times["before"].append(best_of(lambda: previous_general_probability(m, c, r), repeat=1))
+    lam_max = np.linalg.eigvalsh(c)[:, 1]
+    gap = r - np.hypot(m[:, 0], m[:, 1])
+    shortcut = (gap > 0) & (gap**2 >= 2.0 * lam_max * SURELY_INSIDE)
+    now, before = (min(t) / len(r) * 1e6 for t in (times["now"], times["before"]))
+    print(f"{label:<34s} {len(r):12,d} cases take the general method ({shortcut.mean():.0%} of them q only): "
+          f"{now:.2f} us a case, the code path before {before:.2f} us ({before / now:.2f}x; the same bits)")
+
+
 def three_obstacle_calls(label, mu, cov, radius, calls=2000):
     """One call with three cases (consecutive triples of the batch, each radius its own),
     papf beside the plain chord quadrature on the same triple [µs]."""
@@ -222,9 +270,12 @@ def main():
     split_by_method("elongated, by method", *elongated)
     split_by_method("accuracy domain, by method", *domain)
     chord_rule_stages("elongated, the chord rule's stages", *elongated)
+    general_beside_previous("elongated, the general method", *elongated)
+    general_beside_previous("risk-sampling's rollouts, EKF", *risk_sampling_rollout_cases())
     three_obstacle_calls("elongated", *(a[:6000] for a in elongated))
     three_obstacle_calls("accuracy domain", *(a[:6000] for a in domain))
     tracked = tracked_cases(rng, 20_000)
+    general_beside_previous("tracked regime, the general method", *tracked)
     before = peak_memory_mib(lambda: None)
     rate = len(tracked[2]) / best_of(lambda: collision_probability(*tracked), repeat=3)
     after = peak_memory_mib(lambda: collision_probability(*tracked))

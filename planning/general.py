@@ -14,7 +14,9 @@ Each case goes, in order, to the first of these that applies:
    logarithms (R down to 1e−300 σ);
 4. otherwise p along minor-axis chords (:mod:`papf.planning.chords`) and, when p > 0.99 (the
    mean is then inside the disk), q = 1 − p around the circle (:mod:`papf.planning.contour`);
-   the gradient always around the circle.
+   where a bound already puts p above 0.995 (the mean inside the disk, at least
+   √(2 ln 200) σ_major from its boundary), q alone, without the chord integral whose value
+   would be discarded; the gradient always around the circle.
 
 Lengths are first divided by a power of two near σ_major (:mod:`papf.planning.eigenframe`),
 so no product over- or underflows whatever the units, and the determinant is formed
@@ -37,6 +39,10 @@ FAR_EXPONENT = 750.0
 SMALL_DISK = 1e-5
 # Above this p, q is integrated directly instead of taken as 1 − p.
 COMPLEMENT_FROM = 0.99
+# With the mean inside the disk and the boundary at least √(2·SURELY_INSIDE) σ_major from
+# it, q ≤ e^{−SURELY_INSIDE} = 0.005 (the far-field bound), so p > COMPLEMENT_FROM with room
+# to spare: q is integrated at once, without first integrating p only to discard it.
+SURELY_INSIDE = math.log(200.0)
 
 OK, OUTSIDE_DOMAIN, NOT_CONVERGED = 0, 1, 2
 
@@ -82,12 +88,16 @@ def probability_case(mx, my, sxx, sxy, syy, R):
     if small:
         p = math.exp(_log_base(R, sa, sb, da, db)) * (1.0 + RR * (g2 - trace) / 8.0)
         return p, 1.0 - p, OK
-    p, ok = chords.probability(R, sa, sb, da, db)
-    if p > COMPLEMENT_FROM:
+    if edge < 0.0 and edge * edge >= 2.0 * sb * sb * SURELY_INSIDE:  # p > 0.995: only q is needed
         q, ok = contour.complement(R, sa, sb, da, db, gap)
         p = 1.0 - q
     else:
-        q = 1.0 - p
+        p, ok = chords.probability(R, sa, sb, da, db)
+        if p > COMPLEMENT_FROM:
+            q, ok = contour.complement(R, sa, sb, da, db, gap)
+            p = 1.0 - q
+        else:
+            q = 1.0 - p
     if not (ok and math.isfinite(p) and math.isfinite(q)):  # never a silent NaN
         return math.nan, math.nan, NOT_CONVERGED
     return min(max(p, 0.0), 1.0), min(max(q, 0.0), 1.0), OK

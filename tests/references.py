@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import functools
+import math
+
 import numpy as np
 from scipy import integrate, stats
 from scipy.special import ndtr
@@ -710,3 +713,44 @@ def numpy_measure(sensor, time, pose, truth, rng):
     return Scan(time, np.concatenate([z, clutter]).reshape(-1, 2), sensor.noise, pose,
                 np.concatenate([idx, np.full(n_clutter, -1)]).astype(int),
                 sensor.max_range, sensor.field_of_view, sensor.detection_probability, sensor.clutter_rate)
+
+
+
+@functools.lru_cache(maxsize=None)
+def _previous_general_kernel():
+    import numba
+
+    from papf.planning import chords, contour, general
+
+    @numba.njit
+    def kernel(mu, cov, radius, out):
+        for i in range(radius.shape[0]):
+            k, R, sa, sb, uax, uay, da, db, gap, edge = general._scaled_frame(
+                mu[i, 0], mu[i, 1], cov[i, 0, 0], cov[i, 0, 1], cov[i, 1, 1], radius[i])
+            if edge * edge > 2.0 * sb * sb * general.FAR_EXPONENT:
+                out[i] = 0.0 if edge > 0.0 else 1.0
+                continue
+            if (math.hypot(da, db) + R) > general.MAX_SPAN * sa:
+                out[i] = math.nan
+                continue
+            small, RR, ga, gb, g2, trace = general._small_disk(R, sa, sb, da, db)
+            if small:
+                out[i] = math.exp(general._log_base(R, sa, sb, da, db)) * (1.0 + RR * (g2 - trace) / 8.0)
+                continue
+            p, ok = chords.probability(R, sa, sb, da, db)
+            if p > general.COMPLEMENT_FROM:
+                q, ok = contour.complement(R, sa, sb, da, db, gap)
+                p = 1.0 - q
+            out[i] = min(max(p, 0.0), 1.0) if ok else math.nan
+        return out
+
+    return kernel
+
+
+def previous_general_probability(mu, cov, radius):
+    """p of eq. (12) for a flat batch (n, 2), (n, 2, 2), (n,) by the general method as it
+    was before it went straight to q where a bound puts p above 0.995: the chord integral
+    for p first, always, then q around the circle when p > 0.99 (the peer of
+    ``papf.planning.general.probability_case``'s shortcut: the same values, bit for bit)."""
+    return _previous_general_kernel()(np.ascontiguousarray(mu, float), np.ascontiguousarray(cov, float),
+                                      np.ascontiguousarray(radius, float), np.empty(len(radius)))

@@ -193,3 +193,33 @@ def test_complement_whose_window_wraps_round_angle_zero():
     assert probability_of_all(m, c, r, False)[0] > 0.99  # q is integrated directly
     assert probability_of_all(m, c, r, True)[0] == pytest.approx(want, rel=RTOL, abs=0.0)
     assert collision_probability(mu, cov, radius, complement=True) == pytest.approx(want, rel=RTOL, abs=0.0)
+
+
+def test_the_general_method_goes_straight_to_q_where_a_bound_puts_p_above_0995_with_the_same_bits():
+    """Where the mean is inside the disk and its boundary at least √(2 ln 200) σ_major away,
+    the general method integrates q only (p > 0.995 by the far-field bound), instead of
+    integrating p first and then discarding it for q: the same values, bit for bit, as the
+    code path before (tests/references.py previous_general_probability), on both sides of
+    that bound and of p = 0.99, for sharp to broad and round to elongated beliefs."""
+    from papf.planning.general import SURELY_INSIDE
+
+    from references import previous_general_probability, rotated_covariances
+
+    rng = np.random.default_rng(1215)
+    n = 6000
+    radius = rng.uniform(0.5, 10.0, n)
+    sa = radius / 10 ** rng.uniform(0.2, 3.0, n)
+    sb = sa * np.sqrt(10 ** rng.uniform(0.0, 4.0, n))
+    cov = rotated_covariances(sa, sb, rng.uniform(0, np.pi, n))
+    gap = sb * rng.uniform(0.0, 6.0, n)  # the boundary's distance from the mean, in σ_major
+    distance = np.clip(radius - gap, 0.0, None)
+    bearing = rng.uniform(0, 2 * np.pi, n)
+    mu = np.stack([distance * np.cos(bearing), distance * np.sin(bearing)], axis=-1)
+    _, m, c, r = _prepare(mu, cov, radius)
+    now = probability_of_all(m, c, r, False)
+    before = previous_general_probability(m, c, r)
+    shortcut = (distance < radius) & ((radius - distance) ** 2 >= 2.0 * sb**2 * SURELY_INSIDE)
+    assert 1500 < shortcut.sum() < n - 1500  # both sides of the bound are well covered
+    assert ((before > 0.99) & ~shortcut).sum() > 300  # and p > 0.99 without the shortcut
+    assert np.all(before[shortcut] > 0.995)
+    np.testing.assert_array_equal(now, before)
