@@ -7,8 +7,9 @@ STAMP := $(VENV)/.installed
 OUT ?= results
 
 .PHONY: run test test-fast bench paper clean
-# (clean also drops numba's caches: a cached kernel keeps the code of the modules it calls
-# as they were when it was compiled)
+# (clean also drops numba's caches: papf keeps them in ~/.cache/papf-numba/<fingerprint of
+# its sources>, papf.core.numba_cache, so an edit never loads a stale kernel; older
+# fingerprints' directories pile up there until then)
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -47,3 +48,4 @@ bench: $(STAMP)
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache
 	find . -path ./$(VENV) -prune -o \( -name '*.nbi' -o -name '*.nbc' \) -print | xargs rm -f
+	rm -rf "$${XDG_CACHE_HOME:-$$HOME/.cache}/papf-numba"

@@ -4,7 +4,11 @@ The names below are loaded when first used, so that importing one light module o
 package (the outcome labels, the table schema) does not load the loop, the planners and
 their compiled kernels."""
 
-from importlib import import_module
+from papf.core import numba_cache
+
+numba_cache.configure()  # before any compiled module: numba's cache keyed by papf's sources
+
+from importlib import import_module  # noqa: E402
 
 _WHERE = {"Episode": "episode", "run_episode": "episode", "SCENARIOS": "scenarios", "ObstaclePrior": "scenarios",
           "Scenario": "scenarios", "get_scenario": "scenarios", "HolonomicVehicle": "vehicles",
