@@ -116,7 +116,7 @@ def _executor(args):
             raise CommandLineError(f"papf: a Dask worker cannot import papf: {type(err).__name__}: {err}") from None
 
         # pure=False: a key from a fresh uuid, not from tokenizing every chunk of run tasks
-        # (which cost the client a tenth of a core), and a retried chunk is a new task
+        # (1.5 s of the client's CPU in a 25 s grid), and a retried chunk is a new task
         return client.get_executor(pure=False), close
     workers = os.cpu_count() or 1 if args.workers is None else args.workers
     if workers < 0:
