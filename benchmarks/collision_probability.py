@@ -142,8 +142,6 @@ def chord_rule_stages(label, mu, cov, radius):
     in the far field): its time per case up to the mode, up to the window's ends, and
     whole (the rest is the nested trapezoid rule; the adaptive rule where that does not
     certify), each a compiled loop over those cases, best of 3."""
-    import math
-
     import numba
 
     from papf.planning import chords, general, rays
@@ -165,15 +163,12 @@ def chord_rule_stages(label, mu, cov, radius):
             if upto == 3:
                 total += chords.probability(R[i], sa[i], sb[i], da[i], db[i])[0]
                 continue
-            c = min(max(da[i], -R[i]), R[i])
-            lo, hi = min(c, 0.0), max(c, 0.0)
+            lo, hi = chords.bracket(R[i], da[i])
             t_mode, peak = chords._mode(lo, hi, R[i], sa[i], sb[i], da[i], db[i])
             total += t_mode
             if upto == 2:
-                level = peak - chords.DROP
-                reach = (math.sqrt(2.0 * chords.DROP) + 1.0) * sa[i]
-                total += chords._window_end(t_mode, min(R[i], hi + reach), level, R[i], sa[i], sb[i], da[i], db[i])
-                total += chords._window_end(t_mode, max(-R[i], lo - reach), level, R[i], sa[i], sb[i], da[i], db[i])
+                t_lo, t_hi = chords.window(t_mode, peak, lo, hi, R[i], sa[i], sb[i], da[i], db[i])
+                total += t_lo + t_hi
         return total
 
     per_case = {}

@@ -26,7 +26,7 @@ PACKAGES = ("core", "planning", "tracking", "pipeline", "experiments")
 # recently used few excepted (each holds some 25 MB of kernels).
 KEEP_UNUSED_SECONDS = 86_400.0
 KEEP_RECENT = 3
-_configured = False
+_configured, _directory = False, None
 
 
 def fingerprint(folders) -> str:
@@ -72,10 +72,13 @@ def configure() -> str | None:
     """Point numba's cache at the directory of this tree's fingerprint (once per process);
     the directory, or None when the user set ``NUMBA_CACHE_DIR`` or it cannot be written
     (numba then keeps its default, next to the sources)."""
-    global _configured
-    if _configured:
-        return os.environ.get("NUMBA_CACHE_DIR")
-    _configured = True
+    global _configured, _directory
+    if not _configured:
+        _configured, _directory = True, _configure()
+    return _directory
+
+
+def _configure() -> str | None:
     if os.environ.get("NUMBA_CACHE_DIR"):
         return None
     here = Path(__file__).resolve().parent  # papf.core; its siblings are the other packages

@@ -230,18 +230,32 @@ def _window_end(mode, start, level, R, sa, sb, da, db):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def probability(R, sa, sb, da, db):
-    """(p, converged) in the eigenframe: minor/major standard deviations sa ≤ sb and the
-    offsets da, db of the mean along them (lengths of order 1)."""
+def bracket(R, da):
+    """[lo, hi], between clip(d_a, −R, R) and 0: where the mode of f lies."""
     c = min(max(da, -R), R)
-    lo, hi = min(c, 0.0), max(c, 0.0)
-    t_mode, peak = _mode(lo, hi, R, sa, sb, da, db)
-    if peak + MODE_LOSS + math.log(2.0 * R) < -746.0:  # p ≤ 2R max f is below the smallest double
-        return 0.0, True
+    return min(c, 0.0), max(c, 0.0)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def window(t_mode, peak, lo, hi, R, sa, sb, da, db):
+    """(t_lo, t_hi): outer bounds of where ln f is within ``DROP`` of ``peak`` = ln f(t_mode),
+    on each side of the mode."""
     level = peak - DROP
     reach = (math.sqrt(2.0 * DROP) + 1.0) * sa  # f falls at least as fast as φ_a beyond the bracket
     t_hi = _window_end(t_mode, min(R, hi + reach), level, R, sa, sb, da, db)
     t_lo = _window_end(t_mode, max(-R, lo - reach), level, R, sa, sb, da, db)
+    return t_lo, t_hi
+
+
+@numba.njit(cache=True, error_model="numpy")
+def probability(R, sa, sb, da, db):
+    """(p, converged) in the eigenframe: minor/major standard deviations sa ≤ sb and the
+    offsets da, db of the mean along them (lengths of order 1)."""
+    lo, hi = bracket(R, da)
+    t_mode, peak = _mode(lo, hi, R, sa, sb, da, db)
+    if peak + MODE_LOSS + math.log(2.0 * R) < -746.0:  # p ≤ 2R max f is below the smallest double
+        return 0.0, True
+    t_lo, t_hi = window(t_mode, peak, lo, hi, R, sa, sb, da, db)
     offset = peak + math.log(sa) + LOG_SQRT_2PI
     direct = peak >= DIRECT_FROM
     s_lo, s_hi = math.asin(t_lo / R), math.asin(t_hi / R)

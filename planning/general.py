@@ -88,16 +88,14 @@ def probability_case(mx, my, sxx, sxy, syy, R):
     if small:
         p = math.exp(_log_base(R, sa, sb, da, db)) * (1.0 + RR * (g2 - trace) / 8.0)
         return p, 1.0 - p, OK
-    if edge < 0.0 and edge * edge >= 2.0 * sb * sb * SURELY_INSIDE:  # p > 0.995: only q is needed
+    surely_inside = edge < 0.0 and edge * edge >= 2.0 * sb * sb * SURELY_INSIDE  # p > 0.995: only q is needed
+    if not surely_inside:
+        p, ok = chords.probability(R, sa, sb, da, db)
+    if surely_inside or p > COMPLEMENT_FROM:
         q, ok = contour.complement(R, sa, sb, da, db, gap)
         p = 1.0 - q
     else:
-        p, ok = chords.probability(R, sa, sb, da, db)
-        if p > COMPLEMENT_FROM:
-            q, ok = contour.complement(R, sa, sb, da, db, gap)
-            p = 1.0 - q
-        else:
-            q = 1.0 - p
+        q = 1.0 - p
     if not (ok and math.isfinite(p) and math.isfinite(q)):  # never a silent NaN
         return math.nan, math.nan, NOT_CONVERGED
     return min(max(p, 0.0), 1.0), min(max(q, 0.0), 1.0), OK
