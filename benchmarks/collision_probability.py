@@ -228,6 +228,54 @@ def general_beside_previous(label, mu, cov, radius):
           f"{now:.2f} us a case, the code path before {before:.2f} us ({before / now:.2f}x; the same bits)")
 
 
+def contour_beside_previous(label, mu, cov, radius):
+    """Around the circle, on the cases of a batch that reach it: q where the general method
+    takes it (the ray rule does not certify p, the mean is inside the disk, p > 0.99) and ∇p
+    where the ray rule does not certify the gradient (less the far field and the small disk);
+    today's rules beside the code before a
+    window whose peak is negligible was bounded and left out (tests/previous_contour.py), in
+    turn, best of 3 each, the values asserted equal bit for bit (where the code before did
+    not converge, the value is asserted 0: it rounds to 0); the mean and the slowest case
+    (each timed alone) of both."""
+    from papf.planning import general, rays
+    from previous_contour import complement_of_all, gradient_of_all
+
+    _, m, c, r = _prepare(mu, cov, radius)
+    out, certified = np.empty(len(r)), np.empty(len(r), bool)
+    rays.probability(m, c, r, False, out, certified)
+    p = probability_of_all(m, c, r, False)
+    inside = np.hypot(m[:, 0], m[:, 1]) < r
+    q_rows = np.flatnonzero(~certified & inside & (p > general.COMPLEMENT_FROM))
+    grad, grad_certified = np.empty((len(r), 2)), np.empty(len(r), bool)
+    rays.gradient(m, c, r, grad, grad_certified)
+    # less the far field and the small disk, which the general method takes without the circle
+    lam = np.linalg.eigvalsh(c)
+    det = lam[:, 0] * lam[:, 1]
+    edge = np.hypot(m[:, 0], m[:, 1]) - r
+    far = edge**2 > 2.0 * lam[:, 1] * (general.FAR_EXPONENT + np.maximum(0.0, np.log(r / np.sqrt(det))))
+    inverse_mu = np.linalg.solve(c, m[..., None])[..., 0]
+    small = r**2 * ((inverse_mu**2).sum(axis=1) + 1.0 / lam[:, 0] + 1.0 / lam[:, 1]) <= general.SMALL_DISK
+    g_rows = np.flatnonzero(~grad_certified & ~far & ~small)
+    for what, rows, kernel in (("q", q_rows, complement_of_all), ("gradient", g_rows, gradient_of_all)):
+        args = (m[rows], c[rows], r[rows])
+        now, before = kernel(*args, True), kernel(*args, False)
+        converged = np.isfinite(before).reshape(len(rows), -1).all(axis=1)
+        assert np.array_equal(now[converged], before[converged]) and np.all(now[~converged] == 0.0)
+        times = {True: [], False: []}
+        for _ in range(3):
+            for new in (True, False):
+                times[new].append(best_of(lambda: kernel(*args, new), repeat=1))
+        now, before = (min(times[k]) / max(len(rows), 1) * 1e6 for k in (True, False))
+        slowest = {}
+        for new in (True, False):  # each case once, then the 20 slowest again, best of 5
+            once = np.array([best_of(lambda: kernel(m[i:i + 1], c[i:i + 1], r[i:i + 1], new), repeat=1) for i in rows])
+            slowest[new] = max(best_of(lambda: kernel(m[i:i + 1], c[i:i + 1], r[i:i + 1], new))
+                               for i in rows[np.argsort(once)[-20:]]) * 1e6
+        print(f"{label + ', ' + what:<34s} {len(rows):12,d} cases around the circle: {now:.2f} us a case, the code "
+              f"path before {before:.2f} us ({before / now:.2f}x; the same bits); slowest case {slowest[True]:.1f} us, "
+              f"before {slowest[False]:.1f} us")
+
+
 def three_obstacle_calls(label, mu, cov, radius, calls=2000):
     """One call with three cases (consecutive triples of the batch, each radius its own),
     papf beside the plain chord quadrature on the same triple [µs]."""
@@ -267,10 +315,13 @@ def main():
     chord_rule_stages("elongated, the chord rule's stages", *elongated)
     general_beside_previous("elongated, the general method", *elongated)
     general_beside_previous("risk-sampling's rollouts, EKF", *risk_sampling_rollout_cases())
+    contour_beside_previous("elongated", *(a[:20_000] for a in elongated))
+    contour_beside_previous("accuracy domain", *(a[:20_000] for a in domain))
     three_obstacle_calls("elongated", *(a[:6000] for a in elongated))
     three_obstacle_calls("accuracy domain", *(a[:6000] for a in domain))
     tracked = tracked_cases(rng, 20_000)
     general_beside_previous("tracked regime, the general method", *tracked)
+    contour_beside_previous("tracked regime", *tracked)
     before = peak_memory_mib(lambda: None)
     rate = len(tracked[2]) / best_of(lambda: collision_probability(*tracked), repeat=3)
     after = peak_memory_mib(lambda: collision_probability(*tracked))

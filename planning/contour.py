@@ -160,13 +160,64 @@ def _level_point(inside, outside, level, R, sa, sb, da, db):
     return outside
 
 
+# A window whose integral is bounded by NEGLIGIBLE times the main window's is left out
+# (2⁻⁶⁰: adding it would move the sum by less than the main window's last bit); see
+# :func:`_negligible`.
+NEGLIGIBLE = 2.0 ** -60
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _negligible(which, a, b, f_run, fmin, R, da, db, main):
+    """Whether a run [a, b] whose lowest F is ``f_run`` can be left out beside the main
+    run's integral ``main`` (|I0| for q, |I0| + |I1| for the gradient). On the run the q
+    integrand e^{−(F − F_min)/2} (R − d·u)/F is at most e^{−(f_run − F_min)/2} (R + |d|)/f_run
+    (e^{−F/2}/F falls with F), and each gradient component at most e^{−(f_run − F_min)/2};
+    so the run's integral is at most (b − a) times that. A window whose peak lies just
+    under the cut (the density there e^{−60} or less of the main one's) is not one the
+    trapezoid rule certifies, its ends not fallen far below its own peak; it used to send
+    every window of the case to the adaptive rule (about 100 µs a case instead of 5–25)."""
+    if not (main > 0.0 and f_run > fmin and f_run > 0.0):
+        return False
+    peak = math.exp(-0.5 * (f_run - fmin))
+    if which == 0:
+        bound = (b - a) * peak * (R + math.hypot(da, db)) / f_run
+    else:
+        bound = (b - a) * peak * 2.0
+    return bound <= NEGLIGIBLE * main
+
+
+# ln of half the smallest subnormal double: a value below e^UNDERFLOW rounds to 0.
+UNDERFLOW = -1075.0 * math.log(2.0)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _underflows(which, R, sa, sb, da, db, fmin):
+    """Whether q (which = 0) or ∇p (which = 1) rounds to 0 whatever the integral: the
+    caller multiplies it by R/(2π σ_a σ_b) e^{−F_min/2}, and it is at most 2π times the
+    largest value of its integrand, (R + |d|)/F_min for q and 1 for each gradient
+    component (F ≥ F_min on the circle). Where F_min is that large (a sharp belief whose
+    mean is far from the circle across its minor axis, nearer along its major one than
+    the far-field bound can tell), F − F_min also loses digits to rounding (about F_min
+    ulps), and the rules that cannot certify such noise took 100–300 µs to return a value
+    that the factor then turned into 0."""
+    log_bound = math.log(R) - math.log(sa) - math.log(sb) - 0.5 * fmin
+    if which == 0:
+        if not fmin > 0.0:
+            return False
+        log_bound += math.log(R + math.hypot(da, db)) - math.log(fmin)
+    return log_bound < UNDERFLOW
+
+
 @numba.njit(cache=True, error_model="numpy")
 def _integrate(which, R, sa, sb, da, db, gap, graded):
     """∮ of the q (which = 0) or gradient (which = 1) integrand over the windows where
     e^{−(F − F_min)/2} ≥ e^{−DROP}; returns (I0, I1, F_min, converged). Without
     ``graded`` each window is tried by the Gauss–Hermite and trapezoid rules alone (its
     ends and minima found, no inner break points); with it, also by the adaptive rule on
-    graded break points."""
+    graded break points. The contiguous runs of windows are found first; the run that
+    holds F's minimum is integrated first, and another run whose bound is negligible
+    beside it (:func:`_negligible`) is left out. The sum is taken in the runs' order
+    along the circle."""
     angles = np.empty(16)
     n = critical_angles(R, da, db, gap, angles)
     for j in range(n):
@@ -185,24 +236,34 @@ def _integrate(which, R, sa, sb, da, db, gap, graded):
     for j in range(pts.shape[0]):
         values[j] = mahalanobis(pts[j], R, sa, sb, da, db)
     fmin = values.min()
+    if _underflows(which, R, sa, sb, da, db, fmin):
+        return 0.0, 0.0, fmin, True
     level = fmin + 2.0 * DROP
     params = np.array([R, sa, sb, da, db, fmin])
+    # the runs: run r holds breaks[offsets[r]:offsets[r] + counts[r]], lowest F lows[r]
     breaks = np.empty(8 * pts.shape[0] + 2)
-    count = 0
-    total0 = total1 = 0.0
-    ok = True
-    for j in range(pts.shape[0] - 1):
-        x0, x1 = pts[j], pts[j + 1]
-        f0, f1 = values[j], values[j + 1]
-        if x1 <= x0:
-            continue
-        if f0 > level and f1 > level:
-            if count > 1:  # a gap ends the contiguous run of windows: integrate it
-                r = _run(which, params, breaks, count, graded)
-                total0 += r[0]
-                total1 += r[1]
-                ok = ok and r[3]
-            count = 0
+    offsets = np.empty(pts.shape[0], dtype=np.int64)
+    counts = np.empty(pts.shape[0], dtype=np.int64)
+    lows = np.empty(pts.shape[0])
+    runs = 0
+    begin = used = 0  # the current run is breaks[begin:used]
+    low_f = math.inf
+    for j in range(pts.shape[0]):
+        last = j == pts.shape[0] - 1
+        gap_here = False
+        if not last:
+            x0, x1 = pts[j], pts[j + 1]
+            f0, f1 = values[j], values[j + 1]
+            if x1 <= x0:
+                continue
+            gap_here = f0 > level and f1 > level
+        if last or gap_here:  # a gap (or the circle's end) ends the contiguous run of windows
+            if used - begin > 1:
+                offsets[runs], counts[runs], lows[runs] = begin, used - begin, low_f
+                runs += 1
+                begin = used
+            used = begin
+            low_f = math.inf
             continue
         # the part of this monotone stretch below the level, its low end first
         low, high, f_low = (x0, x1, f0) if f0 <= f1 else (x1, x0, f1)
@@ -221,23 +282,52 @@ def _integrate(which, R, sa, sb, da, db, gap, graded):
         if f0 > f1:  # ascending order along θ
             piece[:k] = piece[:k][::-1].copy()
         start = 0
-        if count > 0 and breaks[count - 1] == piece[0]:
+        if used > begin and breaks[used - 1] == piece[0]:
             start = 1
-        else:
-            if count > 1:
-                r = _run(which, params, breaks, count, graded)
-                total0 += r[0]
-                total1 += r[1]
-                ok = ok and r[3]
-            count = 0
+        else:  # not contiguous with the run so far: that run ends here
+            if used - begin > 1:
+                offsets[runs], counts[runs], lows[runs] = begin, used - begin, low_f
+                runs += 1
+                begin = used
+            used = begin
+            low_f = math.inf
         for i in range(start, k):
-            breaks[count] = piece[i]
-            count += 1
-    if count > 1:
-        r = _run(which, params, breaks, count, graded)
-        total0 += r[0]
-        total1 += r[1]
-        ok = ok and r[3]
+            breaks[used] = piece[i]
+            used += 1
+        low_f = min(low_f, f_low)
+    if runs == 0:
+        return 0.0, 0.0, fmin, True
+    main = 0
+    for r in range(1, runs):
+        if lows[r] < lows[main]:
+            main = r
+    results = np.zeros((runs, 2))
+    done = np.zeros(runs, dtype=np.bool_)
+    ok = True
+    order = np.empty(runs, dtype=np.int64)  # the main run first, then the others in turn
+    order[0] = main
+    m = 1
+    for r in range(runs):
+        if r != main:
+            order[m] = r
+            m += 1
+    scale = 0.0
+    for m in range(runs):
+        r = order[m]
+        run = breaks[offsets[r]:offsets[r] + counts[r]]
+        if m > 0 and _negligible(which, run[0], run[counts[r] - 1], lows[r], fmin, R, da, db, scale):
+            continue
+        v = _run(which, params, run, counts[r], graded)
+        results[r, 0], results[r, 1] = v[0], v[1]
+        done[r] = True
+        ok = ok and v[3]
+        if m == 0:
+            scale = abs(v[0]) if which == 0 else abs(v[0]) + abs(v[1])
+    total0 = total1 = 0.0
+    for r in range(runs):
+        if done[r]:
+            total0 += results[r, 0]
+            total1 += results[r, 1]
     return total0, total1, fmin, ok
 
 

@@ -7,7 +7,7 @@ import mpmath
 import numpy as np
 import pytest
 
-from papf.planning import collision_probability
+from papf.planning import collision_probability, collision_probability_gradient
 from papf.planning.general import probability_of_all
 from papf.planning.collision import _prepare
 from references import (
@@ -223,3 +223,72 @@ def test_the_general_method_goes_straight_to_q_where_a_bound_puts_p_above_0995_w
     assert ((before > 0.99) & ~shortcut).sum() > 300  # and p > 0.99 without the shortcut
     assert np.all(before[shortcut] > 0.995)
     np.testing.assert_array_equal(now, before)
+
+
+def test_a_window_whose_peak_is_negligible_is_bounded_and_left_out_with_the_same_bits():
+    """Where F, the squared Mahalanobis distance along the circle, has a second minimum
+    just under the windows' cut (the density there e^{-60} or less of the main window's),
+    that window's ends have not fallen far below its own peak: the Gauss–Hermite and
+    trapezoid rules did not certify it, and every window of the case was integrated again
+    by the adaptive rule (about 100 µs instead of 5-30). Its integral is bounded and left
+    out instead (papf.planning.contour._negligible): the quick rules now certify those
+    cases, q and ∇p are the same bits as the code before (tests/previous_contour.py) on
+    every case of the batch, and q is within 1e-9 of 30-digit mpmath where it is used and
+    promised (0.99 < p <= 1 - 1e-9)."""
+    import previous_contour
+    from papf.planning import contour, general
+
+    from references import tracked_cases
+
+    rng = np.random.default_rng(1220)
+    domain = tuple(np.ascontiguousarray(a) for a in random_cases(rng, 6000))
+    for cases in (domain, tracked_cases(rng, 6000)):
+        m, c, r = (np.ascontiguousarray(a) for a in cases)
+        fixed = {0: [], 1: []}
+        for i in range(len(r)):
+            _, R, sa, sb, _, _, da, db, gap, edge = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1],
+                                                                          c[i, 1, 1], r[i])
+            for which in (0, 1) if edge < 0.0 else (1,):
+                before = previous_contour._integrate(which, R, sa, sb, da, db, gap, False)[3]
+                now = contour._integrate(which, R, sa, sb, da, db, gap, False)[3]
+                assert now or not before  # nothing the quick rules certified is lost
+                if now and not before:
+                    fixed[which].append(i)
+        assert len(fixed[1]) >= 15  # the gradient's quick rules now certify these
+        np.testing.assert_array_equal(previous_contour.complement_of_all(m, c, r, True),
+                                      previous_contour.complement_of_all(m, c, r, False))
+        now, before = (previous_contour.gradient_of_all(m, c, r, new) for new in (True, False))
+        finite = np.isfinite(before).all(axis=1)  # and where it did not converge, the result rounds to 0
+        np.testing.assert_array_equal(now[finite], before[finite])
+        assert np.all(now[~finite] == 0.0)
+        if cases is domain:
+            fixed_q = fixed[0]
+    m, c, r = domain
+    # where q is used (p > 0.99) and promised its accuracy (p <= 1 - 1e-9)
+    used = [i for i in fixed_q if 0.99 < probability_of_all(m[i:i + 1], c[i:i + 1], r[i:i + 1])[0] <= 1 - 1e-9]
+    assert len(used) >= 4
+    for i in used[:4]:
+        want = _mp_minor_axis(m[i], c[i], r[i], True)
+        assert probability_of_all(m[i:i + 1], c[i:i + 1], r[i:i + 1], True)[0] == pytest.approx(want, rel=RTOL, abs=0.0)
+
+
+def test_a_gradient_that_rounds_to_zero_is_not_integrated():
+    """A sharp belief (condition number 5e5, σ 0.56 mm across and 0.39 m along) whose
+    nearest point of the circle, in its own metric, is some 3,200 σ_minor away, while the
+    circle is only about 5 σ_major away: the far-field bound (by σ_major) does not see that
+    ∇p is e^{−5·10^6} = 0. Around the circle F − F_min then carries about 10^7 ulps of
+    rounding, which the quick rules could not certify, and the adaptive rule took some
+    100–300 µs to return a value that the factor e^{−F_min/2} turned into 0 (tracked-regime
+    cases of tests/references.py). Now the bound on the result is checked first."""
+    import previous_contour
+    from papf.planning import contour, general
+
+    mu = np.array([-5.306082776100314, -3.80310031853874])  # case 1630 of tracked_cases(default_rng(2026), 20000)
+    cov = np.array([[0.015394350993906973, -0.04611308980077377], [-0.04611308980077377, 0.1381327963832909]])
+    R = 4.472212143543908
+    _, Rs, a, b, _, _, da, db, gap, _ = general._scaled_frame(mu[0], mu[1], cov[0, 0], cov[0, 1], cov[1, 1], R)
+    assert not previous_contour._integrate(1, Rs, a, b, da, db, gap, False)[3]  # the quick rules fail on the noise
+    assert previous_contour.gradient(Rs, a, b, da, db, gap)[:2] == (0.0, 0.0)  # the adaptive rule's value, times 0
+    I0, I1, fmin, ok = contour._integrate(1, Rs, a, b, da, db, gap, False)
+    assert ok and (I0, I1) == (0.0, 0.0) and fmin > 1e7
+    np.testing.assert_array_equal(collision_probability_gradient(mu, cov, R), [0.0, 0.0])

@@ -1,0 +1,160 @@
+"""q and ∇p around the danger circle (papf.planning.contour) as they were before a window
+whose peak is negligible was dropped by its bound: every window integrated, and all of them
+again by the adaptive rule when any one of them is not certified by the Gauss–Hermite and
+trapezoid rules. Kept as the peer that ``benchmarks/collision_probability.py`` measures
+today's code beside, and that ``tests/test_collision_accuracy.py`` checks it against. The
+rules themselves (papf.planning.contour._run) are today's.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from papf.planning import contour, general
+
+TWO_PI = 2.0 * math.pi
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _integrate(which, R, sa, sb, da, db, gap, graded):
+    """∮ of the q (which = 0) or gradient (which = 1) integrand over the windows where
+    e^{−(F − F_min)/2} ≥ e^{−contour.DROP}; returns (I0, I1, F_min, converged). Without
+    ``graded`` each window is tried by the Gauss–Hermite and trapezoid rules alone (its
+    ends and minima found, no inner break points); with it, also by the adaptive rule on
+    graded break points."""
+    angles = np.empty(16)
+    n = contour.critical_angles(R, da, db, gap, angles)
+    for j in range(n):
+        angles[j] = angles[j] % TWO_PI
+    pts = np.sort(angles[:n])
+    # start the circle at its largest F, so that no window is cut at θ = 0: a window cut
+    # there has ends where the density has not fallen (not the trapezoid rule's premise),
+    # and the adaptive rule was seen to misjudge such a pair of pieces (2e-8 relative)
+    first = 0
+    for j in range(1, n):
+        if contour.mahalanobis(pts[j], R, sa, sb, da, db) > contour.mahalanobis(pts[first], R, sa, sb, da, db):
+            first = j
+    pts = np.concatenate((pts[first:], pts[:first] + TWO_PI))
+    pts = np.append(pts, pts[0] + TWO_PI)
+    values = np.empty(pts.shape[0])
+    for j in range(pts.shape[0]):
+        values[j] = contour.mahalanobis(pts[j], R, sa, sb, da, db)
+    fmin = values.min()
+    level = fmin + 2.0 * contour.DROP
+    params = np.array([R, sa, sb, da, db, fmin])
+    breaks = np.empty(8 * pts.shape[0] + 2)
+    count = 0
+    total0 = total1 = 0.0
+    ok = True
+    for j in range(pts.shape[0] - 1):
+        x0, x1 = pts[j], pts[j + 1]
+        f0, f1 = values[j], values[j + 1]
+        if x1 <= x0:
+            continue
+        if f0 > level and f1 > level:
+            if count > 1:  # a gap ends the contiguous run of windows: integrate it
+                r = contour._run(which, params, breaks, count, graded)
+                total0 += r[0]
+                total1 += r[1]
+                ok = ok and r[3]
+            count = 0
+            continue
+        # the part of this monotone stretch below the level, its low end first
+        low, high, f_low = (x0, x1, f0) if f0 <= f1 else (x1, x0, f1)
+        end = high if max(f0, f1) <= level else contour._level_point(low, high, level, R, sa, sb, da, db)
+        piece = np.empty(6)
+        piece[0] = low
+        k = 1
+        for step in (2.0, 8.0, 32.0, 128.0):  # the density down by e^-1, e^-4, e^-16, e^-64
+            target = f_low + step
+            if not graded or target >= min(level, max(f0, f1)):
+                break
+            piece[k] = contour._level_point(low, high, target, R, sa, sb, da, db)
+            k += 1
+        piece[k] = end
+        k += 1
+        if f0 > f1:  # ascending order along θ
+            piece[:k] = piece[:k][::-1].copy()
+        start = 0
+        if count > 0 and breaks[count - 1] == piece[0]:
+            start = 1
+        else:
+            if count > 1:
+                r = contour._run(which, params, breaks, count, graded)
+                total0 += r[0]
+                total1 += r[1]
+                ok = ok and r[3]
+            count = 0
+        for i in range(start, k):
+            breaks[count] = piece[i]
+            count += 1
+    if count > 1:
+        r = contour._run(which, params, breaks, count, graded)
+        total0 += r[0]
+        total1 += r[1]
+        ok = ok and r[3]
+    return total0, total1, fmin, ok
+
+
+@numba.njit(cache=True, error_model="numpy")
+def complement(R, sa, sb, da, db, gap):
+    """(q, converged) as papf.planning.contour.complement was."""
+    value, _, fmin, ok = _integrate(0, R, sa, sb, da, db, gap, False)
+    if not ok:
+        value, _, fmin, ok = _integrate(0, R, sa, sb, da, db, gap, True)
+    return R / (TWO_PI * sa * sb) * math.exp(-0.5 * fmin) * value, ok
+
+
+@numba.njit(cache=True, error_model="numpy")
+def gradient(R, sa, sb, da, db, gap):
+    """(∂p/∂p_a, ∂p/∂p_b, converged) as papf.planning.contour.gradient was."""
+    ga, gb, fmin, ok = _integrate(1, R, sa, sb, da, db, gap, False)
+    if not ok:
+        ga, gb, fmin, ok = _integrate(1, R, sa, sb, da, db, gap, True)
+    scale = R / (TWO_PI * sa * sb) * math.exp(-0.5 * fmin)
+    return scale * ga, scale * gb, ok
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _frames(mu, cov, radius, i):
+    return general._scaled_frame(mu[i, 0], mu[i, 1], cov[i, 0, 0], cov[i, 0, 1], cov[i, 1, 1], radius[i])
+
+
+@numba.njit(cache=True, error_model="numpy")
+def complement_of_all(mu, cov, radius, new):
+    """q around the circle for every case of a flat batch whose mean is inside the disk
+    (NaN elsewhere, or where it did not converge): the code before (``new`` False) or
+    today's (``new`` True), for the same cases in one compiled loop."""
+    n = radius.shape[0]
+    out = np.empty(n)
+    for i in range(n):
+        k, R, sa, sb, uax, uay, da, db, gap, edge = _frames(mu, cov, radius, i)
+        if not edge < 0.0:
+            out[i] = math.nan
+            continue
+        if new:
+            q, ok = contour.complement(R, sa, sb, da, db, gap)
+        else:
+            q, ok = complement(R, sa, sb, da, db, gap)
+        out[i] = q if ok else math.nan
+    return out
+
+
+@numba.njit(cache=True, error_model="numpy")
+def gradient_of_all(mu, cov, radius, new):
+    """∇p along the eigenframe's axes around the circle for every case of a flat batch
+    (NaN where it did not converge), as :func:`complement_of_all`."""
+    n = radius.shape[0]
+    out = np.empty((n, 2))
+    for i in range(n):
+        k, R, sa, sb, uax, uay, da, db, gap, edge = _frames(mu, cov, radius, i)
+        if new:
+            ga, gb, ok = contour.gradient(R, sa, sb, da, db, gap)
+        else:
+            ga, gb, ok = gradient(R, sa, sb, da, db, gap)
+        out[i, 0] = ga if ok else math.nan
+        out[i, 1] = gb if ok else math.nan
+    return out
