@@ -278,21 +278,31 @@ def contour_beside_previous(label, mu, cov, radius):
 
 def three_obstacle_calls(label, mu, cov, radius, calls=2000):
     """One call with three cases (consecutive triples of the batch, each radius its own),
-    papf beside the plain chord quadrature on the same triple [µs]."""
+    papf beside the plain chord quadrature on the same triple [µs]. Each triple is timed
+    once; the 20 slowest of papf's are timed again, both methods best of 5, so that the
+    slowest triple is the cases' and not a pause of the machine's."""
     ours, plain = np.empty(calls), np.empty(calls)
     collision_probability(mu[:3], cov[:3], radius[:3])
+
+    def triple(k):
+        return mu[3 * k:3 * k + 3], cov[3 * k:3 * k + 3], radius[3 * k:3 * k + 3]
+
     for k in range(calls):
-        m, c, r = mu[3 * k:3 * k + 3], cov[3 * k:3 * k + 3], radius[3 * k:3 * k + 3]
+        m, c, r = triple(k)
         start = time.perf_counter()
         collision_probability(m, c, r)
         middle = time.perf_counter()
         plain_chord_probability(m, c, r)
         ours[k], plain[k] = middle - start, time.perf_counter() - middle
     ours, plain = ours * 1e6, plain * 1e6
-    print(f"{'one call, 3 cases: ' + label:<34s} {np.median(ours):12.1f} us median, p99 {np.quantile(ours, 0.99):.1f}, "
-          f"slowest {ours.max():.1f} ({np.mean(ours <= 10):.0%} of {calls:,} triples <= 10 us); plain chord rule "
-          f"{np.median(plain):.1f} us median (ratio of means {ours.mean() / plain.mean():.2f}, of medians "
-          f"{np.median(ours) / np.median(plain):.2f}; of the slowest triple's {ours[np.argmax(ours)] / plain[np.argmax(ours)]:.2f})")
+    again = {int(k): (best_of(lambda: collision_probability(*triple(k))) * 1e6,
+                      best_of(lambda: plain_chord_probability(*triple(k))) * 1e6) for k in np.argsort(ours)[-20:]}
+    worst = max(again, key=lambda k: again[k][0])
+    print(f"{'one call, 3 cases: ' + label:<34s} {np.median(ours):12.1f} us median, p99 {np.quantile(ours, 0.99):.1f} "
+          f"({np.mean(ours <= 10):.0%} of {calls:,} triples <= 10 us); the slowest triple {again[worst][0]:.1f} us "
+          f"(best of 5), the plain rule {again[worst][1]:.1f} us on it ({again[worst][0] / again[worst][1]:.2f}x); "
+          f"plain chord rule {np.median(plain):.1f} us median (ratio of means {ours.mean() / plain.mean():.2f}, of "
+          f"medians {np.median(ours) / np.median(plain):.2f})")
 
 
 def main():
@@ -317,6 +327,9 @@ def main():
     general_beside_previous("risk-sampling's rollouts, EKF", *risk_sampling_rollout_cases())
     contour_beside_previous("elongated", *(a[:20_000] for a in elongated))
     contour_beside_previous("accuracy domain", *(a[:20_000] for a in domain))
+    for label, batch in (("elongated", elongated), ("accuracy domain", domain)):
+        print(f"{'slowest single case: ' + label:<34s} {slowest_case(*batch, sample=20_000) * 1e6:12.1f} us "
+              f"(of 20,000 cases, each a call of its own, best of 3)")
     three_obstacle_calls("elongated", *(a[:6000] for a in elongated))
     three_obstacle_calls("accuracy domain", *(a[:6000] for a in domain))
     tracked = tracked_cases(rng, 20_000)

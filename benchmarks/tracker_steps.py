@@ -16,10 +16,12 @@ made and dropped an episode) 18 %, the sensor 7 %, the planner 4 %, the summary 
 wrappers 16 %, association 13 %, bookkeeping 17 %, sensor 6 %, planner 4 %, row 1 %, loop
 5 %. Timed alone (:func:`filterpy_floor`), filterpy's EKF update takes 47.7 µs and its
 predict 7.2 µs in that run (38.9 and 6.9 µs at 16:25, a faster hour); the episode makes
-4,231 updates and 6,655 predicts: 0.21–0.25 s of filterpy. The speed issue's 0.25 s for
-the whole episode (sensor, association, planner and row included) is at filterpy's own
-floor, not reachable while its filter objects are the estimators; its 0.5 s for the UKF
-episode is not reached either (0.91 s): without any of filterpy, our sums and the
+4,231 updates and 6,655 predicts: 0.21–0.25 s of filterpy at that hour. On 2026-12-20 at
+03:26, a fast hour, the episode took 0.65 s and filterpy's update and predict 21.3 and
+5.0 µs, 0.12 s of it: the speed issue's 0.25 s for the whole episode (sensor,
+association, planner and row included) would need the other 0.53 s cut about fourfold,
+and no part of the profile is that large. Its 0.5 s for the UKF episode is not reached
+either (0.77 s at 03:26, 0.91 s at 18:15): without any of filterpy, our sums and the
 wrappers, the rest (association, bookkeeping, sensor, planner, row, loop) is 46 % of it.
 """
 

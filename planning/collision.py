@@ -3,9 +3,11 @@
 The integral is the "2-D probability of collision" of conjunction analysis. Two exact
 one-dimensional forms of it are used, each where it is cheap and certain:
 :mod:`papf.planning.rays` (rays from the obstacle mean, a self-certifying trapezoid rule with an
-exp per node; compiled) for moderate condition numbers, and :mod:`papf.planning.chords` (chords
-along the minor axis, adaptive Gauss–Kronrod with error functions) for every case the
-first does not certify. See ``docs/collision-probability.md``.
+exp per node; compiled) for moderate condition numbers, and the general method
+(:mod:`papf.planning.general`: chords along the minor axis, :mod:`papf.planning.chords`, and q
+and ∇p around the circle, :mod:`papf.planning.contour`; rules that certify themselves, adaptive
+Gauss–Kronrod where they do not; compiled) for every case the first does not certify. See
+``docs/collision-probability.md``.
 """
 
 from __future__ import annotations
