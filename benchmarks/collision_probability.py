@@ -272,8 +272,8 @@ def contour_beside_previous(label, mu, cov, radius):
             slowest[new] = max(best_of(lambda: kernel(m[i:i + 1], c[i:i + 1], r[i:i + 1], new))
                                for i in rows[np.argsort(once)[-20:]]) * 1e6
         print(f"{label + ', ' + what:<34s} {len(rows):12,d} cases around the circle: {now:.2f} us a case, the code "
-              f"path before {before:.2f} us ({before / now:.2f}x; the same bits); slowest case {slowest[True]:.1f} us, "
-              f"before {slowest[False]:.1f} us")
+              f"path before {before:.2f} us ({before / now:.2f}x; the same bits, and {(~converged).sum()} that did "
+              f"not converge before now 0); slowest case {slowest[True]:.1f} us, before {slowest[False]:.1f} us")
 
 
 def three_obstacle_calls(label, mu, cov, radius, calls=2000):
