@@ -249,49 +249,42 @@ def _integrate(which, R, sa, sb, da, db, gap, graded):
     begin = used = 0  # the current run is breaks[begin:used]
     low_f = math.inf
     for j in range(pts.shape[0]):
-        last = j == pts.shape[0] - 1
-        gap_here = False
-        if not last:
+        closes = j == pts.shape[0] - 1  # the circle's end closes the run so far
+        if not closes:
             x0, x1 = pts[j], pts[j + 1]
             f0, f1 = values[j], values[j + 1]
             if x1 <= x0:
                 continue
-            gap_here = f0 > level and f1 > level
-        if last or gap_here:  # a gap (or the circle's end) ends the contiguous run of windows
-            if used - begin > 1:
-                offsets[runs], counts[runs], lows[runs] = begin, used - begin, low_f
-                runs += 1
-                begin = used
-            used = begin
-            low_f = math.inf
-            continue
-        # the part of this monotone stretch below the level, its low end first
-        low, high, f_low = (x0, x1, f0) if f0 <= f1 else (x1, x0, f1)
-        end = high if max(f0, f1) <= level else _level_point(low, high, level, R, sa, sb, da, db)
-        piece = np.empty(6)
-        piece[0] = low
-        k = 1
-        for step in (2.0, 8.0, 32.0, 128.0):  # the density down by e^-1, e^-4, e^-16, e^-64
-            target = f_low + step
-            if not graded or target >= min(level, max(f0, f1)):
-                break
-            piece[k] = _level_point(low, high, target, R, sa, sb, da, db)
+            closes = f0 > level and f1 > level  # and so does a gap
+        contiguous = False
+        if not closes:
+            # the part of this monotone stretch below the level, its low end first
+            low, high, f_low = (x0, x1, f0) if f0 <= f1 else (x1, x0, f1)
+            end = high if max(f0, f1) <= level else _level_point(low, high, level, R, sa, sb, da, db)
+            piece = np.empty(6)
+            piece[0] = low
+            k = 1
+            for step in (2.0, 8.0, 32.0, 128.0):  # the density down by e^-1, e^-4, e^-16, e^-64
+                target = f_low + step
+                if not graded or target >= min(level, max(f0, f1)):
+                    break
+                piece[k] = _level_point(low, high, target, R, sa, sb, da, db)
+                k += 1
+            piece[k] = end
             k += 1
-        piece[k] = end
-        k += 1
-        if f0 > f1:  # ascending order along θ
-            piece[:k] = piece[:k][::-1].copy()
-        start = 0
-        if used > begin and breaks[used - 1] == piece[0]:
-            start = 1
-        else:  # not contiguous with the run so far: that run ends here
+            if f0 > f1:  # ascending order along θ
+                piece[:k] = piece[:k][::-1].copy()
+            contiguous = used > begin and breaks[used - 1] == piece[0]
+        if not contiguous:  # the run so far ends here (a lone point is dropped)
             if used - begin > 1:
                 offsets[runs], counts[runs], lows[runs] = begin, used - begin, low_f
                 runs += 1
                 begin = used
             used = begin
             low_f = math.inf
-        for i in range(start, k):
+        if closes:
+            continue
+        for i in range(1 if contiguous else 0, k):
             breaks[used] = piece[i]
             used += 1
         low_f = min(low_f, f_low)
