@@ -527,8 +527,13 @@ def test_the_scalar_residual_gives_the_bits_of_the_array_form():
 
 
 def test_the_compiled_sensor_gives_the_scans_of_the_numpy_one():
-    # the same draws in the same order and the same bits: fields of view, clutter, low
-    # P_d, short range, no obstacles, obstacles behind and at the edge of the view
+    # the same draws in the same order and the same bits, but for arctan2: numba takes it
+    # from the C library, and NumPy 2.x may take it from its own SIMD routines, which
+    # round differently in the last bit on some inputs (NumPy 2.4.6 does). So a detection's bearing is the same bits wherever the two arctan2 of
+    # its obstacle agree, and within a few ulps of the wrap's intermediate (b + π, below
+    # 16 in magnitude: 4e-15) where they do not; ranges, clutter, origins and the
+    # generator's state are the same bits. Fields of view, clutter, low P_d, short range,
+    # no obstacles, obstacles behind and at the edge of the view.
     from references import numpy_measure
 
     world = np.random.default_rng(13)
@@ -540,7 +545,13 @@ def test_the_compiled_sensor_gives_the_scans_of_the_numpy_one():
             truth = world.normal(0, 20, (world.integers(0, 6), 2))
             pose = np.array([*world.normal(0, 5, 2), world.uniform(-4, 4)])
             a, b = sensor.measure(0.1 * k, pose, truth, ours), numpy_measure(sensor, 0.1 * k, pose, truth, theirs)
-            assert a.z.shape == b.z.shape and np.array_equal(a.z.view(np.int64), b.z.view(np.int64))
+            assert a.z.shape == b.z.shape and np.array_equal(a.z[:, 0].view(np.int64), b.z[:, 0].view(np.int64))
             assert a.origin.dtype == b.origin.dtype and np.array_equal(a.origin, b.origin)
             assert np.array_equal(a.R, b.R) and np.array_equal(a.pose, b.pose)
+            for row, i in enumerate(a.origin):
+                dx, dy = truth[i] - pose[:2] if i >= 0 else (1.0, 0.0)
+                if i < 0 or math.atan2(dy, dx) == np.arctan2(dy, dx):  # clutter, or the two arctan2 agree
+                    assert a.z[row, 1].view(np.int64) == b.z[row, 1].view(np.int64)
+                else:
+                    assert abs(a.z[row, 1] - b.z[row, 1]) <= 4e-15
         assert ours.bit_generator.state == theirs.bit_generator.state

@@ -155,7 +155,9 @@ class RangeBearingSensor(Sensor):
         (the range's magnitude, the bearing wrapped), then Poisson clutter uniform over the
         area in view. The geometry is compiled (:func:`_in_view` and :func:`_detections`:
         the operations of :func:`papf.tracking.measurements.range_bearing` and NumPy's, so
-        the same bits); the draws are the generator's, in the same order."""
+        the same bits but for arctan2, which numba takes from the C library and NumPy 2.x
+        may take from its SIMD routines, a last-bit difference on some inputs); the draws
+        are the generator's, in the same order."""
         pose = np.asarray(pose, float)
         truth = np.ascontiguousarray(np.asarray(truth, float).reshape(-1, 2))
         half_fov = 0.5 * self.field_of_view
