@@ -198,7 +198,7 @@ def _underflows(which, R, sa, sb, da, db, fmin):
     component (F ≥ F_min on the circle). Where F_min is that large (a sharp belief whose
     mean is far from the circle across its minor axis, nearer along its major one than
     the far-field bound can tell), F − F_min also loses digits to rounding (about F_min
-    ulps), and the rules that cannot certify such noise took 100–300 µs to return a value
+    ulps), and the rules that cannot certify such noise took 100 µs or more to return a value
     that the factor then turned into 0."""
     log_bound = math.log(R) - math.log(sa) - math.log(sb) - 0.5 * fmin
     if which == 0:

@@ -277,8 +277,8 @@ def test_a_gradient_that_rounds_to_zero_is_not_integrated():
     nearest point of the circle, in its own metric, is some 3,200 σ_minor away, while the
     circle is only about 5 σ_major away: the far-field bound (by σ_major) does not see that
     ∇p is e^{−5·10^6} = 0. Around the circle F − F_min then carries about 10^7 ulps of
-    rounding, which the quick rules could not certify, and the adaptive rule took some
-    100–300 µs to return a value that the factor e^{−F_min/2} turned into 0 (tracked-regime
+    rounding, which the quick rules could not certify, and the adaptive rule took
+    100 µs or more to return a value that the factor e^{−F_min/2} turned into 0 (tracked-regime
     cases of tests/references.py). Now the bound on the result is checked first."""
     import previous_contour
     from papf.planning import contour, general
