@@ -232,13 +232,14 @@ def contour_beside_previous(label, mu, cov, radius):
     """Around the circle, on the cases of a batch that reach it: q where the general method
     takes it (the ray rule does not certify p, the mean is inside the disk, p > 0.99) and ∇p
     where the ray rule does not certify the gradient (less the far field and the small disk);
-    today's rules beside the code before a
-    window whose peak is negligible was bounded and left out (tests/previous_contour.py), in
-    turn, best of 3 each, the values asserted equal bit for bit (where the code before did
-    not converge, the value is asserted 0: it rounds to 0); the mean and the slowest case
-    (each timed alone) of both."""
+    today's code beside the code before 2026-12-20 (tests/previous_contour.py BEFORE: every
+    window integrated, no check that the result rounds to 0, the Gauss–Hermite rules held
+    to 10⁻¹³), in turn, best of 3 each; the mean and the slowest case (each timed alone) of
+    both. The values are asserted to agree within 10⁻¹⁰ relative (∇p: where the mean is not
+    at the centre, where it is 0 by symmetry and both are rounding noise), and where the code
+    before did not converge, to be 0 (they round to 0)."""
     from papf.planning import general, rays
-    from previous_contour import complement_of_all, gradient_of_all
+    from previous_contour import BEFORE, TODAY, complement_of_all, gradient_of_all
 
     _, m, c, r = _prepare(mu, cov, radius)
     out, certified = np.empty(len(r)), np.empty(len(r), bool)
@@ -258,22 +259,28 @@ def contour_beside_previous(label, mu, cov, radius):
     g_rows = np.flatnonzero(~grad_certified & ~far & ~small)
     for what, rows, kernel in (("q", q_rows, complement_of_all), ("gradient", g_rows, gradient_of_all)):
         args = (m[rows], c[rows], r[rows])
-        now, before = kernel(*args, True), kernel(*args, False)
-        converged = np.isfinite(before).reshape(len(rows), -1).all(axis=1)
-        assert np.array_equal(now[converged], before[converged]) and np.all(now[~converged] == 0.0)
-        times = {True: [], False: []}
+        now, before = kernel(*args, TODAY), kernel(*args, BEFORE)
+        now, before = now.reshape(len(rows), -1), before.reshape(len(rows), -1)
+        converged = np.isfinite(before).all(axis=1)
+        size = np.abs(before).sum(axis=1)
+        compared = converged & (np.abs(m[rows]).sum(axis=1) > 0) & (size > 0)
+        worst = np.max(np.abs(now - before)[compared].max(axis=1) / size[compared], initial=0.0)
+        assert worst <= 1e-10 and np.all(now[~converged] == 0.0) and np.all(now[converged & (size == 0)] == 0.0)
+        times = {TODAY: [], BEFORE: []}
         for _ in range(3):
-            for new in (True, False):
-                times[new].append(best_of(lambda: kernel(*args, new), repeat=1))
-        now, before = (min(times[k]) / max(len(rows), 1) * 1e6 for k in (True, False))
+            for version in (TODAY, BEFORE):
+                times[version].append(best_of(lambda: kernel(*args, version), repeat=1))
+        t_now, t_before = (min(times[k]) / max(len(rows), 1) * 1e6 for k in (TODAY, BEFORE))
         slowest = {}
-        for new in (True, False):  # each case once, then the 20 slowest again, best of 5
-            once = np.array([best_of(lambda: kernel(m[i:i + 1], c[i:i + 1], r[i:i + 1], new), repeat=1) for i in rows])
-            slowest[new] = max(best_of(lambda: kernel(m[i:i + 1], c[i:i + 1], r[i:i + 1], new))
-                               for i in rows[np.argsort(once)[-20:]]) * 1e6
-        print(f"{label + ', ' + what:<34s} {len(rows):12,d} cases around the circle: {now:.2f} us a case, the code "
-              f"path before {before:.2f} us ({before / now:.2f}x; the same bits, and {(~converged).sum()} that did "
-              f"not converge before now 0); slowest case {slowest[True]:.1f} us, before {slowest[False]:.1f} us")
+        for version in (TODAY, BEFORE):  # each case once, then the 20 slowest again, best of 5
+            once = np.array([best_of(lambda: kernel(m[i:i + 1], c[i:i + 1], r[i:i + 1], version), repeat=1)
+                             for i in rows])
+            slowest[version] = max(best_of(lambda: kernel(m[i:i + 1], c[i:i + 1], r[i:i + 1], version))
+                                   for i in rows[np.argsort(once)[-20:]]) * 1e6
+        print(f"{label + ', ' + what:<34s} {len(rows):12,d} cases around the circle: {t_now:.2f} us a case, the code "
+              f"before {t_before:.2f} us ({t_before / t_now:.2f}x; values within {worst:.1e}, and "
+              f"{(~converged).sum()} that did not converge before now 0); slowest case {slowest[TODAY]:.1f} us, "
+              f"before {slowest[BEFORE]:.1f} us")
 
 
 def three_obstacle_calls(label, mu, cov, radius, calls=2000):

@@ -240,6 +240,7 @@ def _integrate(which, R, sa, sb, da, db, gap, graded):
         return 0.0, 0.0, fmin, True
     level = fmin + 2.0 * DROP
     params = np.array([R, sa, sb, da, db, fmin])
+    hermite = hermite_tolerance(R, sa, fmin)
     # the runs: run r holds breaks[offsets[r]:offsets[r] + counts[r]], lowest F lows[r]
     breaks = np.empty(8 * pts.shape[0] + 2)
     offsets = np.empty(pts.shape[0], dtype=np.int64)
@@ -310,7 +311,7 @@ def _integrate(which, R, sa, sb, da, db, gap, graded):
         run = breaks[offsets[r]:offsets[r] + counts[r]]
         if m > 0 and _negligible(which, run[0], run[counts[r] - 1], lows[r], fmin, R, da, db, scale):
             continue
-        v = _run(which, params, run, counts[r], graded)
+        v = _run(which, params, run, counts[r], graded, hermite)
         results[r, 0], results[r, 1] = v[0], v[1]
         done[r] = True
         ok = ok and v[3]
@@ -325,6 +326,23 @@ def _integrate(which, R, sa, sb, da, db, gap, graded):
 
 
 HERMITE_RTOL = 1e-13
+HERMITE_MAX = 1e-11
+# The integrand's rounding noise, relative, per unit of R/σ_a·√F (see hermite_tolerance).
+NOISE = 2.2e-16
+
+
+@numba.njit(cache=True, error_model="numpy")
+def hermite_tolerance(R, sa, fmin):
+    """How closely the two Gauss–Hermite rules must agree: HERMITE_RTOL, or the rounding
+    noise of the integrand if that is larger. On the circle z_a = (R cos θ − d_a)/σ_a is a
+    difference of terms of order R/σ_a, so it carries about ε R/σ_a of absolute error, and
+    F = z_a² + z_b² about 2 √F ε R/σ_a; e^{−F/2} then carries √F ε R/σ_a of relative
+    error, with F up to F_min + 2·DROP in the window. Two rules on different nodes differ
+    by that much whatever their accuracy (a belief 10⁻³–10⁻⁴ of R across, as a tracker's,
+    gives 10⁻¹²–10⁻¹¹), so a tolerance below it only sends every such window on to the
+    trapezoid rule. It is capped at HERMITE_MAX, a hundred times below the accuracy
+    promised: a noisier window is left to the trapezoid and adaptive rules."""
+    return min(max(HERMITE_RTOL, NOISE * (R / sa) * math.sqrt(fmin + 2.0 * DROP)), HERMITE_MAX)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -341,9 +359,10 @@ def _hermite(kind, centre, sigma, params, n0, n1):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _bump(which, params, breaks, count):
+def _bump(which, params, breaks, count, tolerance):
     """The run as one Gaussian bump: two Gauss–Hermite rules centred on its lowest F,
-    with the scale at which a Gaussian falls by DROP at the run's ends; (I0, I1, agreed)."""
+    with the scale at which a Gaussian falls by DROP at the run's ends; (I0, I1, agreed
+    within ``tolerance``, relative: :func:`hermite_tolerance`)."""
     R, sa, sb, da, db = params[0], params[1], params[2], params[3], params[4]
     best, centre = math.inf, breaks[0]
     for j in range(count):
@@ -357,8 +376,8 @@ def _bump(which, params, breaks, count):
     c0, c1, c2 = _hermite(kind, centre, sigma, params, 0, 20)
     f0, f1, f2 = _hermite(kind, centre, sigma, params, 20, 52)
     scale = abs(f0) + abs(f1) + (1e-3 * abs(f2) if which == 1 else 0.0)
-    agreed = max(abs(f0 - c0), abs(f1 - c1)) <= HERMITE_RTOL * scale and (
-        which == 0 or abs(f2 - c2) <= HERMITE_RTOL * abs(f2))
+    agreed = max(abs(f0 - c0), abs(f1 - c1)) <= tolerance * scale and (
+        which == 0 or abs(f2 - c2) <= tolerance * abs(f2))
     return f0, f1, agreed
 
 
@@ -416,8 +435,10 @@ def _trapezoid(which, params, a, b):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _run(which, params, breaks, count, graded):
-    bump = _bump(which, params, breaks, count)
+def _run(which, params, breaks, count, graded, hermite):
+    """(I0, I1, 0, certified) of one run: the Gauss–Hermite rules (agreeing within
+    ``hermite``), else the trapezoid rule, else (``graded``) the adaptive rule."""
+    bump = _bump(which, params, breaks, count, hermite)
     if bump[2]:
         return bump[0], bump[1], 0.0, True
     a, b = breaks[0], breaks[count - 1]

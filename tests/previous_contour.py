@@ -1,9 +1,12 @@
-"""q and ∇p around the danger circle (papf.planning.contour) as they were before a window
-whose peak is negligible was dropped by its bound: every window integrated, and all of them
-again by the adaptive rule when any one of them is not certified by the Gauss–Hermite and
-trapezoid rules. Kept as the peer that ``benchmarks/collision_probability.py`` measures
-today's code beside, and that ``tests/test_collision_accuracy.py`` checks it against. The
-rules themselves (papf.planning.contour._run) are today's.
+"""q and ∇p around the danger circle (papf.planning.contour) as they were before the speed
+issue's work of 2026-12-20: every window integrated (none left out by its bound), all of
+them again by the adaptive rule when any one of them is not certified by the quick rules,
+no check that the result rounds to 0, and, with ``rules_before``, the two Gauss–Hermite
+rules held to agree within HERMITE_RTOL (10⁻¹³) however noisy the integrand. Kept as the
+peer that ``benchmarks/collision_probability.py`` measures today's code beside, and that
+``tests/test_collision_accuracy.py`` checks it against: with today's rules
+(``rules_before`` false) the windows' handling alone differs, and the values are the same
+bits.
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ TWO_PI = 2.0 * math.pi
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _integrate(which, R, sa, sb, da, db, gap, graded):
+def _integrate(which, R, sa, sb, da, db, gap, graded, rules_before):
     """∮ of the q (which = 0) or gradient (which = 1) integrand over the windows where
     e^{−(F − F_min)/2} ≥ e^{−contour.DROP}; returns (I0, I1, F_min, converged). Without
     ``graded`` each window is tried by the Gauss–Hermite and trapezoid rules alone (its
@@ -45,6 +48,7 @@ def _integrate(which, R, sa, sb, da, db, gap, graded):
     fmin = values.min()
     level = fmin + 2.0 * contour.DROP
     params = np.array([R, sa, sb, da, db, fmin])
+    hermite = contour.HERMITE_RTOL if rules_before else contour.hermite_tolerance(R, sa, fmin)
     breaks = np.empty(8 * pts.shape[0] + 2)
     count = 0
     total0 = total1 = 0.0
@@ -56,7 +60,7 @@ def _integrate(which, R, sa, sb, da, db, gap, graded):
             continue
         if f0 > level and f1 > level:
             if count > 1:  # a gap ends the contiguous run of windows: integrate it
-                r = contour._run(which, params, breaks, count, graded)
+                r = contour._run(which, params, breaks, count, graded, hermite)
                 total0 += r[0]
                 total1 += r[1]
                 ok = ok and r[3]
@@ -83,7 +87,7 @@ def _integrate(which, R, sa, sb, da, db, gap, graded):
             start = 1
         else:
             if count > 1:
-                r = contour._run(which, params, breaks, count, graded)
+                r = contour._run(which, params, breaks, count, graded, hermite)
                 total0 += r[0]
                 total1 += r[1]
                 ok = ok and r[3]
@@ -92,7 +96,7 @@ def _integrate(which, R, sa, sb, da, db, gap, graded):
             breaks[count] = piece[i]
             count += 1
     if count > 1:
-        r = contour._run(which, params, breaks, count, graded)
+        r = contour._run(which, params, breaks, count, graded, hermite)
         total0 += r[0]
         total1 += r[1]
         ok = ok and r[3]
@@ -100,22 +104,27 @@ def _integrate(which, R, sa, sb, da, db, gap, graded):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def complement(R, sa, sb, da, db, gap):
+def complement(R, sa, sb, da, db, gap, rules_before):
     """(q, converged) as papf.planning.contour.complement was."""
-    value, _, fmin, ok = _integrate(0, R, sa, sb, da, db, gap, False)
+    value, _, fmin, ok = _integrate(0, R, sa, sb, da, db, gap, False, rules_before)
     if not ok:
-        value, _, fmin, ok = _integrate(0, R, sa, sb, da, db, gap, True)
+        value, _, fmin, ok = _integrate(0, R, sa, sb, da, db, gap, True, rules_before)
     return R / (TWO_PI * sa * sb) * math.exp(-0.5 * fmin) * value, ok
 
 
 @numba.njit(cache=True, error_model="numpy")
-def gradient(R, sa, sb, da, db, gap):
+def gradient(R, sa, sb, da, db, gap, rules_before):
     """(∂p/∂p_a, ∂p/∂p_b, converged) as papf.planning.contour.gradient was."""
-    ga, gb, fmin, ok = _integrate(1, R, sa, sb, da, db, gap, False)
+    ga, gb, fmin, ok = _integrate(1, R, sa, sb, da, db, gap, False, rules_before)
     if not ok:
-        ga, gb, fmin, ok = _integrate(1, R, sa, sb, da, db, gap, True)
+        ga, gb, fmin, ok = _integrate(1, R, sa, sb, da, db, gap, True, rules_before)
     scale = R / (TWO_PI * sa * sb) * math.exp(-0.5 * fmin)
     return scale * ga, scale * gb, ok
+
+
+# versions of *_of_all: the code before 2026-12-20, its windows' handling with today's
+# rules, and today's papf.planning.contour
+BEFORE, TODAYS_RULES, TODAY = 0, 1, 2
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -124,10 +133,10 @@ def _frames(mu, cov, radius, i):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def complement_of_all(mu, cov, radius, new):
+def complement_of_all(mu, cov, radius, version):
     """q around the circle for every case of a flat batch whose mean is inside the disk
-    (NaN elsewhere, or where it did not converge): the code before (``new`` False) or
-    today's (``new`` True), for the same cases in one compiled loop."""
+    (NaN elsewhere, or where it did not converge), by ``version`` (BEFORE, TODAYS_RULES or
+    TODAY), in one compiled loop."""
     n = radius.shape[0]
     out = np.empty(n)
     for i in range(n):
@@ -135,26 +144,26 @@ def complement_of_all(mu, cov, radius, new):
         if not edge < 0.0:
             out[i] = math.nan
             continue
-        if new:
+        if version == TODAY:
             q, ok = contour.complement(R, sa, sb, da, db, gap)
         else:
-            q, ok = complement(R, sa, sb, da, db, gap)
+            q, ok = complement(R, sa, sb, da, db, gap, version == BEFORE)
         out[i] = q if ok else math.nan
     return out
 
 
 @numba.njit(cache=True, error_model="numpy")
-def gradient_of_all(mu, cov, radius, new):
+def gradient_of_all(mu, cov, radius, version):
     """∇p along the eigenframe's axes around the circle for every case of a flat batch
     (NaN where it did not converge), as :func:`complement_of_all`."""
     n = radius.shape[0]
     out = np.empty((n, 2))
     for i in range(n):
         k, R, sa, sb, uax, uay, da, db, gap, edge = _frames(mu, cov, radius, i)
-        if new:
+        if version == TODAY:
             ga, gb, ok = contour.gradient(R, sa, sb, da, db, gap)
         else:
-            ga, gb, ok = gradient(R, sa, sb, da, db, gap)
+            ga, gb, ok = gradient(R, sa, sb, da, db, gap, version == BEFORE)
         out[i, 0] = ga if ok else math.nan
         out[i, 1] = gb if ok else math.nan
     return out

@@ -232,9 +232,9 @@ def test_a_window_whose_peak_is_negligible_is_bounded_and_left_out_with_the_same
     trapezoid rules did not certify it, and every window of the case was integrated again
     by the adaptive rule (about 100 µs instead of 5-30). Its integral is bounded and left
     out instead (papf.planning.contour._negligible): the quick rules now certify those
-    cases, q and ∇p are the same bits as the code before (tests/previous_contour.py) on
-    every case of the batch, and q is within 1e-9 of 30-digit mpmath where it is used and
-    promised (0.99 < p <= 1 - 1e-9)."""
+    cases, q and ∇p are the same bits as the code before with today's rules
+    (tests/previous_contour.py, TODAYS_RULES) on every case of the batch, and q is within
+    1e-9 of 30-digit mpmath where it is used and promised (0.99 < p <= 1 - 1e-9)."""
     import previous_contour
     from papf.planning import contour, general
 
@@ -249,15 +249,16 @@ def test_a_window_whose_peak_is_negligible_is_bounded_and_left_out_with_the_same
             _, R, sa, sb, _, _, da, db, gap, edge = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1],
                                                                           c[i, 1, 1], r[i])
             for which in (0, 1) if edge < 0.0 else (1,):
-                before = previous_contour._integrate(which, R, sa, sb, da, db, gap, False)[3]
+                before = previous_contour._integrate(which, R, sa, sb, da, db, gap, False, False)[3]
                 now = contour._integrate(which, R, sa, sb, da, db, gap, False)[3]
                 assert now or not before  # nothing the quick rules certified is lost
                 if now and not before:
                     fixed[which].append(i)
         assert len(fixed[1]) >= 15  # the gradient's quick rules now certify these
-        np.testing.assert_array_equal(previous_contour.complement_of_all(m, c, r, True),
-                                      previous_contour.complement_of_all(m, c, r, False))
-        now, before = (previous_contour.gradient_of_all(m, c, r, new) for new in (True, False))
+        today, rules = previous_contour.TODAY, previous_contour.TODAYS_RULES
+        np.testing.assert_array_equal(previous_contour.complement_of_all(m, c, r, today),
+                                      previous_contour.complement_of_all(m, c, r, rules))
+        now, before = (previous_contour.gradient_of_all(m, c, r, version) for version in (today, rules))
         finite = np.isfinite(before).all(axis=1)  # and where it did not converge, the result rounds to 0
         np.testing.assert_array_equal(now[finite], before[finite])
         assert np.all(now[~finite] == 0.0)
@@ -287,8 +288,53 @@ def test_a_gradient_that_rounds_to_zero_is_not_integrated():
     cov = np.array([[0.015394350993906973, -0.04611308980077377], [-0.04611308980077377, 0.1381327963832909]])
     R = 4.472212143543908
     _, Rs, a, b, _, _, da, db, gap, _ = general._scaled_frame(mu[0], mu[1], cov[0, 0], cov[0, 1], cov[1, 1], R)
-    assert not previous_contour._integrate(1, Rs, a, b, da, db, gap, False)[3]  # the quick rules fail on the noise
-    assert previous_contour.gradient(Rs, a, b, da, db, gap)[:2] == (0.0, 0.0)  # the adaptive rule's value, times 0
+    assert not previous_contour._integrate(1, Rs, a, b, da, db, gap, False, True)[3]  # the quick rules fail on the noise
+    assert previous_contour.gradient(Rs, a, b, da, db, gap, True)[:2] == (0.0, 0.0)  # the adaptive rule's value, times 0
     I0, I1, fmin, ok = contour._integrate(1, Rs, a, b, da, db, gap, False)
     assert ok and (I0, I1) == (0.0, 0.0) and fmin > 1e7
     np.testing.assert_array_equal(collision_probability_gradient(mu, cov, R), [0.0, 0.0])
+
+
+def test_the_gauss_hermite_rules_agree_within_the_integrands_own_rounding_noise():
+    """A tracker's belief is 10^-3-10^-4 of R across, so e^{-F/2} on the circle carries
+    about sqrt(F) eps R/sigma_minor of relative rounding noise (10^-12-10^-11): two
+    Gauss-Hermite rules on different nodes differ by that much, and held to 10^-13 they
+    sent nearly every such window on to the trapezoid rule (2 to 5 times the work). They
+    are now held to that noise (papf.planning.contour.hermite_tolerance), capped at
+    10^-11, a hundred times below the accuracy promised; a round belief keeps 10^-13. Here
+    the windows of 200 tracked-regime cases: the rules agree within the new tolerance on
+    most of them (against under 60 % within 10^-13), and the value they agree on is the
+    trapezoid rule's within ten times that tolerance. (Accuracy against mpmath in the tracked regime is
+    tests/test_collision_extremes.py's, unchanged.)"""
+    from papf.planning import contour, general
+
+    from references import tracked_cases
+
+    assert contour.hermite_tolerance(10.0, 1.0, 5.0) == contour.HERMITE_RTOL
+    assert contour.hermite_tolerance(1e5, 1.0, 1500.0) == contour.HERMITE_MAX == 1e-11
+    mu, cov, r = tracked_cases(np.random.default_rng(1220), 200)
+    agreed_now = agreed_before = windows = 0
+    worst = 0.0
+    for i in range(len(r)):
+        _, R, sa, sb, _, _, da, db, gap, _ = general._scaled_frame(mu[i, 0], mu[i, 1], cov[i, 0, 0], cov[i, 0, 1],
+                                                                   cov[i, 1, 1], r[i])
+        angles = np.empty(16)
+        n = contour.critical_angles(R, da, db, gap, angles)
+        centre = min(angles[:n], key=lambda t: contour.mahalanobis(t, R, sa, sb, da, db))
+        fmin = contour.mahalanobis(centre, R, sa, sb, da, db)
+        level = fmin + 2.0 * contour.DROP
+        a = contour._level_point(centre, centre - 0.5, level, R, sa, sb, da, db)
+        b = contour._level_point(centre, centre + 0.5, level, R, sa, sb, da, db)
+        params = np.array([R, sa, sb, da, db, fmin])
+        breaks = np.array([a, centre, b])
+        tolerance = contour.hermite_tolerance(R, sa, fmin)
+        now = contour._bump(1, params, breaks, 3, tolerance)
+        before = contour._bump(1, params, breaks, 3, contour.HERMITE_RTOL)
+        windows += 1
+        agreed_now += now[2]
+        agreed_before += before[2]
+        if now[2]:
+            t0, t1, ok = contour._trapezoid(1, params, a, b)
+            if ok:
+                worst = max(worst, (abs(now[0] - t0) + abs(now[1] - t1)) / (tolerance * (abs(t0) + abs(t1))))
+    assert agreed_now >= 0.85 * windows and agreed_before <= 0.6 * windows and worst <= 10.0
