@@ -209,15 +209,10 @@ def _underflows(which, R, sa, sb, da, db, fmin):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _integrate(which, R, sa, sb, da, db, gap, graded):
-    """∮ of the q (which = 0) or gradient (which = 1) integrand over the windows where
-    e^{−(F − F_min)/2} ≥ e^{−DROP}; returns (I0, I1, F_min, converged). Without
-    ``graded`` each window is tried by the Gauss–Hermite and trapezoid rules alone (its
-    ends and minima found, no inner break points); with it, also by the adaptive rule on
-    graded break points. The contiguous runs of windows are found first; the run that
-    holds F's minimum is integrated first, and another run whose bound is negligible
-    beside it (:func:`_negligible`) is left out. The sum is taken in the runs' order
-    along the circle."""
+def circle_points(R, sa, sb, da, db, gap):
+    """(pts, values): the critical points of F and the axis points, in order along the
+    circle from its largest F round to that point again, and F at each; F is monotone
+    between consecutive points."""
     angles = np.empty(16)
     n = critical_angles(R, da, db, gap, angles)
     for j in range(n):
@@ -235,6 +230,43 @@ def _integrate(which, R, sa, sb, da, db, gap, graded):
     values = np.empty(pts.shape[0])
     for j in range(pts.shape[0]):
         values[j] = mahalanobis(pts[j], R, sa, sb, da, db)
+    return pts, values
+
+
+@numba.njit(cache=True, error_model="numpy")
+def stretch_piece(x0, x1, f0, f1, level, graded, R, sa, sb, da, db):
+    """(piece, k, f_low): the part of the monotone stretch [x0, x1] where F ≤ ``level``, as
+    k break points in ascending order (with ``graded``, also where the density has fallen
+    by e^-1, e^-4, e^-16, e^-64 from the stretch's low end), and F at that low end."""
+    low, high, f_low = (x0, x1, f0) if f0 <= f1 else (x1, x0, f1)
+    end = high if max(f0, f1) <= level else _level_point(low, high, level, R, sa, sb, da, db)
+    piece = np.empty(6)
+    piece[0] = low
+    k = 1
+    for step in (2.0, 8.0, 32.0, 128.0):
+        target = f_low + step
+        if not graded or target >= min(level, max(f0, f1)):
+            break
+        piece[k] = _level_point(low, high, target, R, sa, sb, da, db)
+        k += 1
+    piece[k] = end
+    k += 1
+    if f0 > f1:  # ascending order along θ
+        piece[:k] = piece[:k][::-1].copy()
+    return piece, k, f_low
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _integrate(which, R, sa, sb, da, db, gap, graded):
+    """∮ of the q (which = 0) or gradient (which = 1) integrand over the windows where
+    e^{−(F − F_min)/2} ≥ e^{−DROP}; returns (I0, I1, F_min, converged). Without
+    ``graded`` each window is tried by the Gauss–Hermite and trapezoid rules alone (its
+    ends and minima found, no inner break points); with it, also by the adaptive rule on
+    graded break points. The contiguous runs of windows are found first; the run that
+    holds F's minimum is integrated first, and another run whose bound is negligible
+    beside it (:func:`_negligible`) is left out. The sum is taken in the runs' order
+    along the circle."""
+    pts, values = circle_points(R, sa, sb, da, db, gap)
     fmin = values.min()
     if _underflows(which, R, sa, sb, da, db, fmin):
         return 0.0, 0.0, fmin, True
@@ -259,22 +291,7 @@ def _integrate(which, R, sa, sb, da, db, gap, graded):
             closes = f0 > level and f1 > level  # and so does a gap
         contiguous = False
         if not closes:
-            # the part of this monotone stretch below the level, its low end first
-            low, high, f_low = (x0, x1, f0) if f0 <= f1 else (x1, x0, f1)
-            end = high if max(f0, f1) <= level else _level_point(low, high, level, R, sa, sb, da, db)
-            piece = np.empty(6)
-            piece[0] = low
-            k = 1
-            for step in (2.0, 8.0, 32.0, 128.0):  # the density down by e^-1, e^-4, e^-16, e^-64
-                target = f_low + step
-                if not graded or target >= min(level, max(f0, f1)):
-                    break
-                piece[k] = _level_point(low, high, target, R, sa, sb, da, db)
-                k += 1
-            piece[k] = end
-            k += 1
-            if f0 > f1:  # ascending order along θ
-                piece[:k] = piece[:k][::-1].copy()
+            piece, k, f_low = stretch_piece(x0, x1, f0, f1, level, graded, R, sa, sb, da, db)
             contiguous = used > begin and breaks[used - 1] == piece[0]
         if not contiguous:  # the run so far ends here (a lone point is dropped)
             if used - begin > 1:
@@ -295,33 +312,23 @@ def _integrate(which, R, sa, sb, da, db, gap, graded):
     for r in range(1, runs):
         if lows[r] < lows[main]:
             main = r
-    results = np.zeros((runs, 2))
-    done = np.zeros(runs, dtype=np.bool_)
-    ok = True
-    order = np.empty(runs, dtype=np.int64)  # the main run first, then the others in turn
-    order[0] = main
-    m = 1
-    for r in range(runs):
-        if r != main:
-            order[m] = r
-            m += 1
-    scale = 0.0
-    for m in range(runs):
-        r = order[m]
-        run = breaks[offsets[r]:offsets[r] + counts[r]]
-        if m > 0 and _negligible(which, run[0], run[counts[r] - 1], lows[r], fmin, R, da, db, scale):
-            continue
-        v = _run(which, params, run, counts[r], graded, hermite)
-        results[r, 0], results[r, 1] = v[0], v[1]
-        done[r] = True
-        ok = ok and v[3]
-        if m == 0:
-            scale = abs(v[0]) if which == 0 else abs(v[0]) + abs(v[1])
+    main_run = breaks[offsets[main]:offsets[main] + counts[main]]
+    first = _run(which, params, main_run, counts[main], graded, hermite)
+    scale = abs(first[0]) if which == 0 else abs(first[0]) + abs(first[1])
+    ok = first[3]
     total0 = total1 = 0.0
-    for r in range(runs):
-        if done[r]:
-            total0 += results[r, 0]
-            total1 += results[r, 1]
+    for r in range(runs):  # summed in the runs' order along the circle
+        if r == main:
+            v0, v1 = first[0], first[1]
+        else:
+            run = breaks[offsets[r]:offsets[r] + counts[r]]
+            if _negligible(which, run[0], run[counts[r] - 1], lows[r], fmin, R, da, db, scale):
+                continue
+            v = _run(which, params, run, counts[r], graded, hermite)
+            v0, v1 = v[0], v[1]
+            ok = ok and v[3]
+        total0 += v0
+        total1 += v1
     return total0, total1, fmin, ok
 
 

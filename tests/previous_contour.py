@@ -6,7 +6,8 @@ rules held to agree within HERMITE_RTOL (10⁻¹³) however noisy the integrand.
 peer that ``benchmarks/collision_probability.py`` measures today's code beside, and that
 ``tests/test_collision_accuracy.py`` checks it against: with today's rules
 (``rules_before`` false) the windows' handling alone differs, and the values are the same
-bits.
+bits. The circle's points and each stretch's break points are today's
+(``contour.circle_points``, ``contour.stretch_piece``): that part did not change.
 """
 
 from __future__ import annotations
@@ -28,23 +29,7 @@ def _integrate(which, R, sa, sb, da, db, gap, graded, rules_before):
     ``graded`` each window is tried by the Gauss–Hermite and trapezoid rules alone (its
     ends and minima found, no inner break points); with it, also by the adaptive rule on
     graded break points."""
-    angles = np.empty(16)
-    n = contour.critical_angles(R, da, db, gap, angles)
-    for j in range(n):
-        angles[j] = angles[j] % TWO_PI
-    pts = np.sort(angles[:n])
-    # start the circle at its largest F, so that no window is cut at θ = 0: a window cut
-    # there has ends where the density has not fallen (not the trapezoid rule's premise),
-    # and the adaptive rule was seen to misjudge such a pair of pieces (2e-8 relative)
-    first = 0
-    for j in range(1, n):
-        if contour.mahalanobis(pts[j], R, sa, sb, da, db) > contour.mahalanobis(pts[first], R, sa, sb, da, db):
-            first = j
-    pts = np.concatenate((pts[first:], pts[:first] + TWO_PI))
-    pts = np.append(pts, pts[0] + TWO_PI)
-    values = np.empty(pts.shape[0])
-    for j in range(pts.shape[0]):
-        values[j] = contour.mahalanobis(pts[j], R, sa, sb, da, db)
+    pts, values = contour.circle_points(R, sa, sb, da, db, gap)
     fmin = values.min()
     level = fmin + 2.0 * contour.DROP
     params = np.array([R, sa, sb, da, db, fmin])
@@ -66,22 +51,7 @@ def _integrate(which, R, sa, sb, da, db, gap, graded, rules_before):
                 ok = ok and r[3]
             count = 0
             continue
-        # the part of this monotone stretch below the level, its low end first
-        low, high, f_low = (x0, x1, f0) if f0 <= f1 else (x1, x0, f1)
-        end = high if max(f0, f1) <= level else contour._level_point(low, high, level, R, sa, sb, da, db)
-        piece = np.empty(6)
-        piece[0] = low
-        k = 1
-        for step in (2.0, 8.0, 32.0, 128.0):  # the density down by e^-1, e^-4, e^-16, e^-64
-            target = f_low + step
-            if not graded or target >= min(level, max(f0, f1)):
-                break
-            piece[k] = contour._level_point(low, high, target, R, sa, sb, da, db)
-            k += 1
-        piece[k] = end
-        k += 1
-        if f0 > f1:  # ascending order along θ
-            piece[:k] = piece[:k][::-1].copy()
+        piece, k, _ = contour.stretch_piece(x0, x1, f0, f1, level, graded, R, sa, sb, da, db)
         start = 0
         if count > 0 and breaks[count - 1] == piece[0]:
             start = 1
