@@ -35,6 +35,7 @@ bench: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[test,cluster,peer]'
 	$(BIN)/python benchmarks/collision_probability.py
 	$(BIN)/python benchmarks/tracker_steps.py
+	$(BIN)/python benchmarks/episode_speed.py
 	$(BIN)/python benchmarks/tracking_accuracy.py
 	$(BIN)/python benchmarks/soft_update.py
 	$(BIN)/python benchmarks/stone_soup_peer.py
@@ -48,4 +49,4 @@ bench: $(STAMP)
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache
 	find . -path ./$(VENV) -prune -o \( -name '*.nbi' -o -name '*.nbc' \) -print | xargs rm -f
-	rm -rf "$${XDG_CACHE_HOME:-$$HOME/.cache}/papf-numba"
+	rm -rf "$${XDG_CACHE_HOME:-$$HOME/.cache}/papf-numba" "$$HOME/.cache/papf-bench"
