@@ -23,6 +23,9 @@ association, planner and row included) would need the other 0.53 s cut about fou
 and no part of the profile is that large. Its 0.5 s for the UKF episode is not reached
 either (0.77 s at 03:26, 0.91 s at 18:15): without any of filterpy, our sums and the
 wrappers, the rest (association, bookkeeping, sensor, planner, row, loop) is 46 % of it.
+Those seconds move with the hour; ``benchmarks/episode_speed.py`` times the episodes beside
+the code at the issue's filing, in turn, and finds filterpy's own calls alone at about a
+quarter of the step at filing (the README's speed section has both runs).
 """
 
 from __future__ import annotations
