@@ -257,23 +257,10 @@ def stretch_piece(x0, x1, f0, f1, level, graded, R, sa, sb, da, db):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _integrate(which, R, sa, sb, da, db, gap, graded):
-    """∮ of the q (which = 0) or gradient (which = 1) integrand over the windows where
-    e^{−(F − F_min)/2} ≥ e^{−DROP}; returns (I0, I1, F_min, converged). Without
-    ``graded`` each window is tried by the Gauss–Hermite and trapezoid rules alone (its
-    ends and minima found, no inner break points); with it, also by the adaptive rule on
-    graded break points. The contiguous runs of windows are found first; the run that
-    holds F's minimum is integrated first, and another run whose bound is negligible
-    beside it (:func:`_negligible`) is left out. The sum is taken in the runs' order
-    along the circle."""
-    pts, values = circle_points(R, sa, sb, da, db, gap)
-    fmin = values.min()
-    if _underflows(which, R, sa, sb, da, db, fmin):
-        return 0.0, 0.0, fmin, True
-    level = fmin + 2.0 * DROP
-    params = np.array([R, sa, sb, da, db, fmin])
-    hermite = hermite_tolerance(R, sa, fmin)
-    # the runs: run r holds breaks[offsets[r]:offsets[r] + counts[r]], lowest F lows[r]
+def circle_runs(pts, values, level, graded, R, sa, sb, da, db):
+    """The contiguous runs of windows where F ≤ ``level`` (:func:`circle_points`' stretches
+    cut by :func:`stretch_piece`): (breaks, offsets, counts, lows, runs), run r holding the
+    break points breaks[offsets[r]:offsets[r] + counts[r]], its lowest F lows[r]."""
     breaks = np.empty(8 * pts.shape[0] + 2)
     offsets = np.empty(pts.shape[0], dtype=np.int64)
     counts = np.empty(pts.shape[0], dtype=np.int64)
@@ -306,6 +293,28 @@ def _integrate(which, R, sa, sb, da, db, gap, graded):
             breaks[used] = piece[i]
             used += 1
         low_f = min(low_f, f_low)
+    return breaks, offsets, counts, lows, runs
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _integrate(which, R, sa, sb, da, db, gap, graded, q_from):
+    """∮ of the q (which = 0) or gradient (which = 1) integrand over the windows where
+    e^{−(F − F_min)/2} ≥ e^{−DROP}; returns (I0, I1, F_min, converged). Without
+    ``graded`` each window is tried by the Gauss–Hermite and trapezoid rules alone (its
+    ends and minima found, no inner break points); with it, also by the adaptive rule on
+    graded break points; for q, a run whose lowest F is at most ``q_from`` skips the
+    Gauss–Hermite rules (:data:`HERMITE_Q_FROM`). The contiguous runs of windows are found
+    first; the run that holds F's minimum is integrated first, and another run whose bound
+    is negligible beside it (:func:`_negligible`) is left out. The sum is taken in the
+    runs' order along the circle."""
+    pts, values = circle_points(R, sa, sb, da, db, gap)
+    fmin = values.min()
+    if _underflows(which, R, sa, sb, da, db, fmin):
+        return 0.0, 0.0, fmin, True
+    level = fmin + 2.0 * DROP
+    params = np.array([R, sa, sb, da, db, fmin])
+    hermite = hermite_tolerance(R, sa, fmin)
+    breaks, offsets, counts, lows, runs = circle_runs(pts, values, level, graded, R, sa, sb, da, db)
     if runs == 0:
         return 0.0, 0.0, fmin, True
     main = 0
@@ -313,7 +322,7 @@ def _integrate(which, R, sa, sb, da, db, gap, graded):
         if lows[r] < lows[main]:
             main = r
     main_run = breaks[offsets[main]:offsets[main] + counts[main]]
-    first = _run(which, params, main_run, counts[main], graded, hermite)
+    first = _run(which, params, main_run, counts[main], graded, hermite, q_from)
     scale = abs(first[0]) if which == 0 else abs(first[0]) + abs(first[1])
     ok = first[3]
     total0 = total1 = 0.0
@@ -324,7 +333,7 @@ def _integrate(which, R, sa, sb, da, db, gap, graded):
             run = breaks[offsets[r]:offsets[r] + counts[r]]
             if _negligible(which, run[0], run[counts[r] - 1], lows[r], fmin, R, da, db, scale):
                 continue
-            v = _run(which, params, run, counts[r], graded, hermite)
+            v = _run(which, params, run, counts[r], graded, hermite, q_from)
             v0, v1 = v[0], v[1]
             ok = ok and v[3]
         total0 += v0
@@ -334,6 +343,14 @@ def _integrate(which, R, sa, sb, da, db, gap, graded):
 
 HERMITE_RTOL = 1e-13
 HERMITE_MAX = 1e-11
+# q's two Gauss–Hermite rules were never seen to agree on a run whose lowest F is at most
+# this (0 of 32,397 such runs over the elongated, accuracy-domain and tracked sets of
+# benchmarks/collision_probability.py, seed 2026; the lowest at which they were seen to
+# agree, in a tracked case of another seed, is 11.55): the factor 1/F of the q integrand
+# has its poles near the real axis there, and the rule of 20 nodes is far from that of
+# 32. Such a run goes straight to the trapezoid rule, which is what certified it anyway:
+# 52 evaluations of the integrand fewer, the same value.
+HERMITE_Q_FROM = 10.0
 # The integrand's rounding noise, relative, per unit of R/σ_a·√F (see hermite_tolerance).
 NOISE = 2.2e-16
 
@@ -366,16 +383,19 @@ def _hermite(kind, centre, sigma, params, n0, n1):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _bump(which, params, breaks, count, tolerance):
+def _bump(which, params, breaks, count, tolerance, q_from):
     """The run as one Gaussian bump: two Gauss–Hermite rules centred on its lowest F,
     with the scale at which a Gaussian falls by DROP at the run's ends; (I0, I1, agreed
-    within ``tolerance``, relative: :func:`hermite_tolerance`)."""
+    within ``tolerance``, relative: :func:`hermite_tolerance`). Not tried (not agreed) for
+    q when that lowest F is at most ``q_from`` (:data:`HERMITE_Q_FROM`)."""
     R, sa, sb, da, db = params[0], params[1], params[2], params[3], params[4]
     best, centre = math.inf, breaks[0]
     for j in range(count):
         f = mahalanobis(breaks[j], R, sa, sb, da, db)
         if f < best:
             best, centre = f, breaks[j]
+    if which == 0 and best <= q_from:
+        return 0.0, 0.0, False
     if not breaks[0] < centre < breaks[count - 1]:
         return 0.0, 0.0, False
     sigma = (breaks[count - 1] - breaks[0]) / (2.0 * math.sqrt(2.0 * DROP))
@@ -442,10 +462,11 @@ def _trapezoid(which, params, a, b):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _run(which, params, breaks, count, graded, hermite):
+def _run(which, params, breaks, count, graded, hermite, q_from):
     """(I0, I1, 0, certified) of one run: the Gauss–Hermite rules (agreeing within
-    ``hermite``), else the trapezoid rule, else (``graded``) the adaptive rule."""
-    bump = _bump(which, params, breaks, count, hermite)
+    ``hermite``; for q tried from ``q_from``), else the trapezoid rule, else (``graded``)
+    the adaptive rule."""
+    bump = _bump(which, params, breaks, count, hermite, q_from)
     if bump[2]:
         return bump[0], bump[1], 0.0, True
     a, b = breaks[0], breaks[count - 1]
@@ -470,17 +491,17 @@ def _run(which, params, breaks, count, graded, hermite):
 @numba.njit(cache=True, error_model="numpy")
 def complement(R, sa, sb, da, db, gap):
     """(q, converged) for a mean inside the disk, in the eigenframe (lengths of order 1)."""
-    value, _, fmin, ok = _integrate(0, R, sa, sb, da, db, gap, False)
+    value, _, fmin, ok = _integrate(0, R, sa, sb, da, db, gap, False, HERMITE_Q_FROM)
     if not ok:
-        value, _, fmin, ok = _integrate(0, R, sa, sb, da, db, gap, True)
+        value, _, fmin, ok = _integrate(0, R, sa, sb, da, db, gap, True, HERMITE_Q_FROM)
     return R / (_TWO_PI * sa * sb) * math.exp(-0.5 * fmin) * value, ok
 
 
 @numba.njit(cache=True, error_model="numpy")
 def gradient(R, sa, sb, da, db, gap):
     """(∂p/∂p_a, ∂p/∂p_b, converged): ∇_p p along the minor and major axes."""
-    ga, gb, fmin, ok = _integrate(1, R, sa, sb, da, db, gap, False)
+    ga, gb, fmin, ok = _integrate(1, R, sa, sb, da, db, gap, False, HERMITE_Q_FROM)
     if not ok:
-        ga, gb, fmin, ok = _integrate(1, R, sa, sb, da, db, gap, True)
+        ga, gb, fmin, ok = _integrate(1, R, sa, sb, da, db, gap, True, HERMITE_Q_FROM)
     scale = R / (_TWO_PI * sa * sb) * math.exp(-0.5 * fmin)
     return scale * ga, scale * gb, ok

@@ -7,7 +7,10 @@ peer that ``benchmarks/collision_probability.py`` measures today's code beside, 
 ``tests/test_collision_accuracy.py`` checks it against: with today's rules
 (``rules_before`` false) the windows' handling alone differs, and the values are the same
 bits. The circle's points and each stretch's break points are today's
-(``contour.circle_points``, ``contour.stretch_piece``): that part did not change.
+(``contour.circle_points``, ``contour.stretch_piece``): that part did not change. In both,
+q's Gauss–Hermite rules are tried on every run, as they were; ``HERMITE_EVERYWHERE`` is
+today's code with that alone undone (``contour.HERMITE_Q_FROM`` not applied): the code of
+2026-12-20 04:55 (325ae4b).
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import numpy as np
 from papf.planning import contour, general
 
 TWO_PI = 2.0 * math.pi
+ALWAYS = -1.0  # a q_from below every F: the Gauss–Hermite rules tried on every run
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -45,7 +49,7 @@ def _integrate(which, R, sa, sb, da, db, gap, graded, rules_before):
             continue
         if f0 > level and f1 > level:
             if count > 1:  # a gap ends the contiguous run of windows: integrate it
-                r = contour._run(which, params, breaks, count, graded, hermite)
+                r = contour._run(which, params, breaks, count, graded, hermite, ALWAYS)
                 total0 += r[0]
                 total1 += r[1]
                 ok = ok and r[3]
@@ -57,7 +61,7 @@ def _integrate(which, R, sa, sb, da, db, gap, graded, rules_before):
             start = 1
         else:
             if count > 1:
-                r = contour._run(which, params, breaks, count, graded, hermite)
+                r = contour._run(which, params, breaks, count, graded, hermite, ALWAYS)
                 total0 += r[0]
                 total1 += r[1]
                 ok = ok and r[3]
@@ -66,7 +70,7 @@ def _integrate(which, R, sa, sb, da, db, gap, graded, rules_before):
             breaks[count] = piece[i]
             count += 1
     if count > 1:
-        r = contour._run(which, params, breaks, count, graded, hermite)
+        r = contour._run(which, params, breaks, count, graded, hermite, ALWAYS)
         total0 += r[0]
         total1 += r[1]
         ok = ok and r[3]
@@ -92,9 +96,20 @@ def gradient(R, sa, sb, da, db, gap, rules_before):
     return scale * ga, scale * gb, ok
 
 
+@numba.njit(cache=True, error_model="numpy")
+def complement_everywhere(R, sa, sb, da, db, gap):
+    """(q, converged) as papf.planning.contour.complement, with q's Gauss–Hermite rules
+    tried on every run (before HERMITE_Q_FROM)."""
+    value, _, fmin, ok = contour._integrate(0, R, sa, sb, da, db, gap, False, ALWAYS)
+    if not ok:
+        value, _, fmin, ok = contour._integrate(0, R, sa, sb, da, db, gap, True, ALWAYS)
+    return R / (TWO_PI * sa * sb) * math.exp(-0.5 * fmin) * value, ok
+
+
 # versions of *_of_all: the code before 2026-12-20, its windows' handling with today's
-# rules, and today's papf.planning.contour
-BEFORE, TODAYS_RULES, TODAY = 0, 1, 2
+# rules, today's papf.planning.contour, and today's with q's Gauss–Hermite rules tried on
+# every run (the gradient's are: for it this is TODAY)
+BEFORE, TODAYS_RULES, TODAY, HERMITE_EVERYWHERE = 0, 1, 2, 3
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -105,8 +120,8 @@ def _frames(mu, cov, radius, i):
 @numba.njit(cache=True, error_model="numpy")
 def complement_of_all(mu, cov, radius, version):
     """q around the circle for every case of a flat batch whose mean is inside the disk
-    (NaN elsewhere, or where it did not converge), by ``version`` (BEFORE, TODAYS_RULES or
-    TODAY), in one compiled loop."""
+    (NaN elsewhere, or where it did not converge), by ``version`` (BEFORE, TODAYS_RULES,
+    TODAY or HERMITE_EVERYWHERE), in one compiled loop."""
     n = radius.shape[0]
     out = np.empty(n)
     for i in range(n):
@@ -116,6 +131,8 @@ def complement_of_all(mu, cov, radius, version):
             continue
         if version == TODAY:
             q, ok = contour.complement(R, sa, sb, da, db, gap)
+        elif version == HERMITE_EVERYWHERE:
+            q, ok = complement_everywhere(R, sa, sb, da, db, gap)
         else:
             q, ok = complement(R, sa, sb, da, db, gap, version == BEFORE)
         out[i] = q if ok else math.nan
@@ -130,7 +147,7 @@ def gradient_of_all(mu, cov, radius, version):
     out = np.empty((n, 2))
     for i in range(n):
         k, R, sa, sb, uax, uay, da, db, gap, edge = _frames(mu, cov, radius, i)
-        if version == TODAY:
+        if version == TODAY or version == HERMITE_EVERYWHERE:
             ga, gb, ok = contour.gradient(R, sa, sb, da, db, gap)
         else:
             ga, gb, ok = gradient(R, sa, sb, da, db, gap, version == BEFORE)

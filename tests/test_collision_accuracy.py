@@ -250,7 +250,7 @@ def test_a_window_whose_peak_is_negligible_is_bounded_and_left_out_with_the_same
                                                                           c[i, 1, 1], r[i])
             for which in (0, 1) if edge < 0.0 else (1,):
                 before = previous_contour._integrate(which, R, sa, sb, da, db, gap, False, False)[3]
-                now = contour._integrate(which, R, sa, sb, da, db, gap, False)[3]
+                now = contour._integrate(which, R, sa, sb, da, db, gap, False, contour.HERMITE_Q_FROM)[3]
                 assert now or not before  # nothing the quick rules certified is lost
                 if now and not before:
                     fixed[which].append(i)
@@ -273,6 +273,49 @@ def test_a_window_whose_peak_is_negligible_is_bounded_and_left_out_with_the_same
         assert probability_of_all(m[i:i + 1], c[i:i + 1], r[i:i + 1], True)[0] == pytest.approx(want, rel=RTOL, abs=0.0)
 
 
+def test_q_skips_the_gauss_hermite_rules_where_they_never_agree_with_the_same_bits():
+    """q's integrand around the circle, e^{-F/2} (R - d·u)/F, has the factor 1/F, whose
+    poles come near the real axis when a run's lowest F is small: there the Gauss-Hermite
+    rules of 20 and 32 nodes were never seen to agree (0 of 32,397 runs with lowest F <= 10
+    in the sets of benchmarks/collision_probability.py, seed 2026), and each such run paid
+    their 52 evaluations before the trapezoid rule certified it. Such a run now goes
+    straight to the trapezoid rule (papf.planning.contour.HERMITE_Q_FROM). On other cases
+    (seed 1221; the elongated, accuracy-domain and tracked sets): the rules, tried on such
+    runs, never agree; not tried, they report no agreement and no value; and q is the same
+    bits as today's code with the rules tried on every run (tests/previous_contour.py
+    HERMITE_EVERYWHERE, the code of 325ae4b)."""
+    import previous_contour
+    from papf.planning import contour, general
+
+    from references import elongated_cases, tracked_cases
+
+    rng = np.random.default_rng(1221)
+    low_runs = 0
+    for cases in (elongated_cases(rng, 3000), random_cases(rng, 3000), tracked_cases(rng, 3000)):
+        m, c, r = (np.ascontiguousarray(a) for a in cases)
+        for i in range(len(r)):
+            _, R, sa, sb, _, _, da, db, gap, edge = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1],
+                                                                          c[i, 1, 1], r[i])
+            if not edge < 0.0:
+                continue
+            pts, values = contour.circle_points(R, sa, sb, da, db, gap)
+            fmin = values.min()
+            breaks, offsets, counts, lows, runs = contour.circle_runs(pts, values, fmin + 2.0 * contour.DROP, False,
+                                                                      R, sa, sb, da, db)
+            params = np.array([R, sa, sb, da, db, fmin])
+            tolerance = contour.hermite_tolerance(R, sa, fmin)
+            for k in range(runs):
+                if lows[k] > contour.HERMITE_Q_FROM:
+                    continue
+                run = breaks[offsets[k]:offsets[k] + counts[k]]
+                low_runs += 1
+                assert not contour._bump(0, params, run, counts[k], tolerance, previous_contour.ALWAYS)[2]
+                assert contour._bump(0, params, run, counts[k], tolerance, contour.HERMITE_Q_FROM) == (0.0, 0.0, False)
+        np.testing.assert_array_equal(previous_contour.complement_of_all(m, c, r, previous_contour.TODAY),
+                                      previous_contour.complement_of_all(m, c, r, previous_contour.HERMITE_EVERYWHERE))
+    assert low_runs >= 2000
+
+
 def test_a_gradient_that_rounds_to_zero_is_not_integrated():
     """A sharp belief (condition number 5e5, σ 0.56 mm across and 0.39 m along) whose
     nearest point of the circle, in its own metric, is some 3,200 σ_minor away, while the
@@ -290,7 +333,7 @@ def test_a_gradient_that_rounds_to_zero_is_not_integrated():
     _, Rs, a, b, _, _, da, db, gap, _ = general._scaled_frame(mu[0], mu[1], cov[0, 0], cov[0, 1], cov[1, 1], R)
     assert not previous_contour._integrate(1, Rs, a, b, da, db, gap, False, True)[3]  # the quick rules fail on the noise
     assert previous_contour.gradient(Rs, a, b, da, db, gap, True)[:2] == (0.0, 0.0)  # the adaptive rule's value, times 0
-    I0, I1, fmin, ok = contour._integrate(1, Rs, a, b, da, db, gap, False)
+    I0, I1, fmin, ok = contour._integrate(1, Rs, a, b, da, db, gap, False, contour.HERMITE_Q_FROM)
     assert ok and (I0, I1) == (0.0, 0.0) and fmin > 1e7
     np.testing.assert_array_equal(collision_probability_gradient(mu, cov, R), [0.0, 0.0])
 
@@ -328,8 +371,8 @@ def test_the_gauss_hermite_rules_agree_within_the_integrands_own_rounding_noise(
         params = np.array([R, sa, sb, da, db, fmin])
         breaks = np.array([a, centre, b])
         tolerance = contour.hermite_tolerance(R, sa, fmin)
-        now = contour._bump(1, params, breaks, 3, tolerance)
-        before = contour._bump(1, params, breaks, 3, contour.HERMITE_RTOL)
+        now = contour._bump(1, params, breaks, 3, tolerance, contour.HERMITE_Q_FROM)
+        before = contour._bump(1, params, breaks, 3, contour.HERMITE_RTOL, contour.HERMITE_Q_FROM)
         windows += 1
         agreed_now += now[2]
         agreed_before += before[2]
