@@ -68,8 +68,55 @@ def _secular(branch, x, A, B):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _root(branch, lo, hi, A, B):
-    """Geometric bisection for the root in [lo, hi] (0 < lo ≤ hi), the function ≥ 0 at lo."""
+def _secular_slope(branch, x, A, B):
+    """The derivative of :func:`_secular` in x."""
+    if branch == 0:
+        return -2.0 * (A * A / (1.0 + x) ** 3 + B * B / x ** 3)
+    if branch == 1:
+        return -2.0 * (A * A / x ** 3 + B * B / (1.0 + x) ** 3)
+    if branch == 2:
+        return 2.0 * (A * A / (1.0 - x) ** 3 - B * B / x ** 3)
+    return 2.0 * (B * B / (1.0 - x) ** 3 - A * A / x ** 3)
+
+
+# Newton steps tried before the bisection is left to finish alone (it converges in 5 or 6
+# from a bracket [lo, 2 lo]; more only beside a double root, at the astroid's edge). With
+# 0, the bisection alone (the code before 2026-12-20, 05:30), the same bits.
+NEWTON_STEPS = 12
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _root(branch, lo, hi, A, B, newton_steps):
+    """The root in [lo, hi] (0 < lo ≤ hi) of a branch of :func:`_secular`, which is ≥ 0 at
+    lo and decreasing and convex on the bracket. Geometric bisection until hi ≤ 2 lo (the
+    bracket may span hundreds of binades), then Newton's method from the low end: on a
+    convex decreasing function each step stays below the root and the steps converge
+    quadratically, in 5 or 6 from there instead of the bisection's 50-odd; bisection
+    finishes any that does not (a double root at the astroid's edge). At most
+    ``newton_steps`` of them (:data:`NEWTON_STEPS`)."""
+    for _ in range(300):
+        if not hi > 2.0 * lo:
+            break
+        mid = math.sqrt(lo) * math.sqrt(hi)
+        if not (lo < mid < hi):
+            break
+        if _secular(branch, mid, A, B) > 0.0:
+            lo = mid
+        else:
+            hi = mid
+    x = lo
+    for _ in range(newton_steps):
+        g = _secular(branch, x, A, B)
+        if not g > 0.0:  # rounding has put x on the root, or a hair beyond it
+            return x
+        lo = x
+        slope = _secular_slope(branch, x, A, B)
+        nxt = x - g / slope
+        if not (slope < 0.0 and nxt < hi):
+            break
+        if nxt <= x:  # no representable progress: x is the root to the last bit
+            return x
+        x = nxt
     for _ in range(300):
         mid = math.sqrt(lo) * math.sqrt(hi)
         if not (lo < mid < hi):
@@ -82,9 +129,10 @@ def _root(branch, lo, hi, A, B):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def critical_angles(R, da, db, gap, out):
+def critical_angles(R, da, db, gap, out, newton_steps):
     """Write candidate angles into ``out``: every critical point of F on the circle, and
-    the four axis points; returns how many. ``gap`` is 1 − σ_a²/σ_b²."""
+    the four axis points; returns how many. ``gap`` is 1 − σ_a²/σ_b²; the roots by
+    :func:`_root` with ``newton_steps``."""
     n = 0
     for k in range(4):
         out[n] = 0.5 * math.pi * k
@@ -103,7 +151,7 @@ def critical_angles(R, da, db, gap, out):
     cs = np.empty((6, 2))  # (cos θ, sin θ) in the frame reflected to d_a, d_b ≥ 0
     m = 0
     if B > 0.0:
-        v = _root(0, B, max(B, math.hypot(A, B)), A, B)
+        v = _root(0, B, max(B, math.hypot(A, B)), A, B, newton_steps)
         cs[m, 0], cs[m, 1] = A / (1.0 + v), B / v
         m += 1
     elif A > 1.0:
@@ -114,7 +162,7 @@ def critical_angles(R, da, db, gap, out):
         cs[m + 1, 0], cs[m + 1, 1] = A, -cs[m, 1]
         m += 2
     if A > 0.0:
-        w = _root(1, A, max(A, math.hypot(A, B)), A, B)
+        w = _root(1, A, max(A, math.hypot(A, B)), A, B, newton_steps)
         cs[m, 0], cs[m, 1] = -A / w, -B / (1.0 + w)
         m += 1
     elif B > 1.0:
@@ -130,11 +178,11 @@ def critical_angles(R, da, db, gap, out):
             tau_m = b3 / (a3 + b3)
             sig_m = a3 / (a3 + b3)
             if B < tau_m:
-                tau = _root(2, B, tau_m, A, B)
+                tau = _root(2, B, tau_m, A, B, newton_steps)
                 cs[m, 0], cs[m, 1] = A / (1.0 - tau), -B / tau
                 m += 1
             if A < sig_m:
-                sig = _root(3, A, sig_m, A, B)
+                sig = _root(3, A, sig_m, A, B, newton_steps)
                 cs[m, 0], cs[m, 1] = A / sig, -B / (1.0 - sig)
                 m += 1
     for j in range(m):
@@ -209,12 +257,12 @@ def _underflows(which, R, sa, sb, da, db, fmin):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def circle_points(R, sa, sb, da, db, gap):
+def circle_points(R, sa, sb, da, db, gap, newton_steps):
     """(pts, values): the critical points of F and the axis points, in order along the
     circle from its largest F round to that point again, and F at each; F is monotone
-    between consecutive points."""
+    between consecutive points. (``newton_steps``: :data:`NEWTON_STEPS`.)"""
     angles = np.empty(16)
-    n = critical_angles(R, da, db, gap, angles)
+    n = critical_angles(R, da, db, gap, angles, newton_steps)
     for j in range(n):
         angles[j] = angles[j] % _TWO_PI
     pts = np.sort(angles[:n])
@@ -307,7 +355,7 @@ def _integrate(which, R, sa, sb, da, db, gap, graded, q_from):
     first; the run that holds F's minimum is integrated first, and another run whose bound
     is negligible beside it (:func:`_negligible`) is left out. The sum is taken in the
     runs' order along the circle."""
-    pts, values = circle_points(R, sa, sb, da, db, gap)
+    pts, values = circle_points(R, sa, sb, da, db, gap, NEWTON_STEPS)
     fmin = values.min()
     if _underflows(which, R, sa, sb, da, db, fmin):
         return 0.0, 0.0, fmin, True

@@ -6,11 +6,12 @@ rules held to agree within HERMITE_RTOL (10⁻¹³) however noisy the integrand.
 peer that ``benchmarks/collision_probability.py`` measures today's code beside, and that
 ``tests/test_collision_accuracy.py`` checks it against: with today's rules
 (``rules_before`` false) the windows' handling alone differs, and the values are the same
-bits. The circle's points and each stretch's break points are today's
-(``contour.circle_points``, ``contour.stretch_piece``): that part did not change. In both,
-q's Gauss–Hermite rules are tried on every run, as they were; ``HERMITE_EVERYWHERE`` is
-today's code with that alone undone (``contour.HERMITE_Q_FROM`` not applied): the code of
-2026-12-20 04:55 (325ae4b).
+bits. The circle's points and each stretch's break points are found by today's
+functions (``contour.circle_points``, ``contour.stretch_piece``): with ``rules_before``
+the critical points' roots by bisection alone, as they were (``newton_steps`` 0), with
+today's rules by today's Newton steps. In both, q's Gauss–Hermite rules are tried on every
+run, as they were; ``HERMITE_EVERYWHERE`` is today's code with that alone undone
+(``contour.HERMITE_Q_FROM`` not applied).
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ def _integrate(which, R, sa, sb, da, db, gap, graded, rules_before):
     ``graded`` each window is tried by the Gauss–Hermite and trapezoid rules alone (its
     ends and minima found, no inner break points); with it, also by the adaptive rule on
     graded break points."""
-    pts, values = contour.circle_points(R, sa, sb, da, db, gap)
+    pts, values = contour.circle_points(R, sa, sb, da, db, gap, 0 if rules_before else contour.NEWTON_STEPS)
     fmin = values.min()
     level = fmin + 2.0 * contour.DROP
     params = np.array([R, sa, sb, da, db, fmin])
@@ -107,8 +108,8 @@ def complement_everywhere(R, sa, sb, da, db, gap):
 
 
 # versions of *_of_all: the code before 2026-12-20, its windows' handling with today's
-# rules, today's papf.planning.contour, and today's with q's Gauss–Hermite rules tried on
-# every run (the gradient's are: for it this is TODAY)
+# rules (and roots), today's papf.planning.contour, and today's with q's Gauss–Hermite
+# rules tried on every run (the gradient's are: for it this is TODAY)
 BEFORE, TODAYS_RULES, TODAY, HERMITE_EVERYWHERE = 0, 1, 2, 3
 
 

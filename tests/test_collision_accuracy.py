@@ -3,7 +3,10 @@
 
 from __future__ import annotations
 
+import math
+
 import mpmath
+
 import numpy as np
 import pytest
 
@@ -283,7 +286,7 @@ def test_q_skips_the_gauss_hermite_rules_where_they_never_agree_with_the_same_bi
     (seed 1221; the elongated, accuracy-domain and tracked sets): the rules, tried on such
     runs, never agree; not tried, they report no agreement and no value; and q is the same
     bits as today's code with the rules tried on every run (tests/previous_contour.py
-    HERMITE_EVERYWHERE, the code of 325ae4b)."""
+    HERMITE_EVERYWHERE)."""
     import previous_contour
     from papf.planning import contour, general
 
@@ -298,7 +301,7 @@ def test_q_skips_the_gauss_hermite_rules_where_they_never_agree_with_the_same_bi
                                                                           c[i, 1, 1], r[i])
             if not edge < 0.0:
                 continue
-            pts, values = contour.circle_points(R, sa, sb, da, db, gap)
+            pts, values = contour.circle_points(R, sa, sb, da, db, gap, contour.NEWTON_STEPS)
             fmin = values.min()
             breaks, offsets, counts, lows, runs = contour.circle_runs(pts, values, fmin + 2.0 * contour.DROP, False,
                                                                       R, sa, sb, da, db)
@@ -314,6 +317,50 @@ def test_q_skips_the_gauss_hermite_rules_where_they_never_agree_with_the_same_bi
         np.testing.assert_array_equal(previous_contour.complement_of_all(m, c, r, previous_contour.TODAY),
                                       previous_contour.complement_of_all(m, c, r, previous_contour.HERMITE_EVERYWHERE))
     assert low_runs >= 2000
+
+
+def test_the_critical_points_found_by_newton_steps_are_the_bisections_to_rounding():
+    """Every critical point of F on the circle is the root of a branch of Eberly's secular
+    function, decreasing and convex on its bracket. Geometric bisection took 50-odd steps
+    for each, 3.4 µs for the four of a case with a second minimum, a quarter of the time
+    around the circle of the slowest cases; Newton's steps from the bracket's low end, once
+    bisection has brought it within a factor 2 (papf.planning.contour._root), take 5 or 6.
+    On 9,000 cases of another seed the angles are the bisection's (newton_steps 0, the code
+    before) within 1e-10 rad; at the edges of the domain, a bracket spanning a thousand
+    binades and double roots at the astroid's edge, each root is a root to rounding
+    (the secular function within 4 ulps of 0) and within the double root's own
+    conditioning of the bisection's."""
+    from papf.planning import contour, general
+
+    from references import elongated_cases, tracked_cases
+
+    rng = np.random.default_rng(1222)
+    roots = 0
+    for cases in (elongated_cases(rng, 3000), random_cases(rng, 3000), tracked_cases(rng, 3000)):
+        m, c, r = cases
+        for i in range(len(r)):
+            _, R, sa, sb, _, _, da, db, gap, _ = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1],
+                                                                       c[i, 1, 1], r[i])
+            now, before = np.empty(16), np.empty(16)
+            n = contour.critical_angles(R, da, db, gap, now, contour.NEWTON_STEPS)
+            assert contour.critical_angles(R, da, db, gap, before, 0) == n
+            difference = np.abs(np.angle(np.exp(1j * (now[:n] - before[:n]))))
+            assert difference.max() <= 1e-10, i
+            roots += n - 4  # less the four axis points
+    assert roots >= 15_000
+    eps = np.finfo(float).eps
+    for B in (1e-300, 1e-200, 1e-30, 1e-8):  # brackets [B, ~0.5] across up to 1000 binades
+        x, y = contour._root(0, B, math.hypot(0.5, B), 0.5, B, contour.NEWTON_STEPS), contour._root(
+            0, B, math.hypot(0.5, B), 0.5, B, 0)
+        assert abs(contour._secular(0, x, 0.5, B)) <= 4 * eps and x == pytest.approx(y, rel=1e-14)
+    A = 0.3
+    for gap in (1e-3, 1e-6, 1e-9, 1e-12, 1e-15):  # inside the astroid by ``gap``: a double root as it closes
+        a3 = A ** (2.0 / 3.0)
+        b3 = 1.0 - gap - a3
+        B, top = b3 ** 1.5, b3 / (a3 + b3)
+        x, y = contour._root(2, B, top, A, B, contour.NEWTON_STEPS), contour._root(2, B, top, A, B, 0)
+        assert B <= x <= top and abs(contour._secular(2, x, A, B)) <= 4 * eps
+        assert x == pytest.approx(y, rel=1e-7)  # a double root is known to about sqrt(eps) = 1.5e-8
 
 
 def test_a_gradient_that_rounds_to_zero_is_not_integrated():
@@ -362,7 +409,7 @@ def test_the_gauss_hermite_rules_agree_within_the_integrands_own_rounding_noise(
         _, R, sa, sb, _, _, da, db, gap, _ = general._scaled_frame(mu[i, 0], mu[i, 1], cov[i, 0, 0], cov[i, 0, 1],
                                                                    cov[i, 1, 1], r[i])
         angles = np.empty(16)
-        n = contour.critical_angles(R, da, db, gap, angles)
+        n = contour.critical_angles(R, da, db, gap, angles, contour.NEWTON_STEPS)
         centre = min(angles[:n], key=lambda t: contour.mahalanobis(t, R, sa, sb, da, db))
         fmin = contour.mahalanobis(centre, R, sa, sb, da, db)
         level = fmin + 2.0 * contour.DROP
