@@ -80,20 +80,21 @@ def _secular_slope(branch, x, A, B):
 
 
 # Newton steps tried before the bisection is left to finish alone (it converges in 5 or 6
-# from a bracket [lo, 2 lo]; more only beside a double root, at the astroid's edge). With
-# 0, the bisection alone (the code before 2026-12-20, 05:30), the same bits.
+# from a bracket [lo, 2 lo]; more only beside a double root, at the astroid's edge). The
+# functions that take ``bisection_only`` find their roots and level points as before
+# 2026-12-20 05:30 with it (the peer's, tests/previous_contour.py): bisection alone.
 NEWTON_STEPS = 12
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _root(branch, lo, hi, A, B, newton_steps):
+def _root(branch, lo, hi, A, B, bisection_only):
     """The root in [lo, hi] (0 < lo ≤ hi) of a branch of :func:`_secular`, which is ≥ 0 at
     lo and decreasing and convex on the bracket. Geometric bisection until hi ≤ 2 lo (the
     bracket may span hundreds of binades), then Newton's method from the low end: on a
     convex decreasing function each step stays below the root and the steps converge
     quadratically, in 5 or 6 from there instead of the bisection's 50-odd; bisection
     finishes any that does not (a double root at the astroid's edge). At most
-    ``newton_steps`` of them (:data:`NEWTON_STEPS`)."""
+    :data:`NEWTON_STEPS` of them; none with ``bisection_only``."""
     for _ in range(300):
         if not hi > 2.0 * lo:
             break
@@ -105,7 +106,7 @@ def _root(branch, lo, hi, A, B, newton_steps):
         else:
             hi = mid
     x = lo
-    for _ in range(newton_steps):
+    for _ in range(0 if bisection_only else NEWTON_STEPS):
         g = _secular(branch, x, A, B)
         if not g > 0.0:  # rounding has put x on the root, or a hair beyond it
             return x
@@ -129,10 +130,10 @@ def _root(branch, lo, hi, A, B, newton_steps):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def critical_angles(R, da, db, gap, out, newton_steps):
+def critical_angles(R, da, db, gap, out, bisection_only):
     """Write candidate angles into ``out``: every critical point of F on the circle, and
     the four axis points; returns how many. ``gap`` is 1 − σ_a²/σ_b²; the roots by
-    :func:`_root` with ``newton_steps``."""
+    :func:`_root`."""
     n = 0
     for k in range(4):
         out[n] = 0.5 * math.pi * k
@@ -151,7 +152,7 @@ def critical_angles(R, da, db, gap, out, newton_steps):
     cs = np.empty((6, 2))  # (cos θ, sin θ) in the frame reflected to d_a, d_b ≥ 0
     m = 0
     if B > 0.0:
-        v = _root(0, B, max(B, math.hypot(A, B)), A, B, newton_steps)
+        v = _root(0, B, max(B, math.hypot(A, B)), A, B, bisection_only)
         cs[m, 0], cs[m, 1] = A / (1.0 + v), B / v
         m += 1
     elif A > 1.0:
@@ -162,7 +163,7 @@ def critical_angles(R, da, db, gap, out, newton_steps):
         cs[m + 1, 0], cs[m + 1, 1] = A, -cs[m, 1]
         m += 2
     if A > 0.0:
-        w = _root(1, A, max(A, math.hypot(A, B)), A, B, newton_steps)
+        w = _root(1, A, max(A, math.hypot(A, B)), A, B, bisection_only)
         cs[m, 0], cs[m, 1] = -A / w, -B / (1.0 + w)
         m += 1
     elif B > 1.0:
@@ -178,11 +179,11 @@ def critical_angles(R, da, db, gap, out, newton_steps):
             tau_m = b3 / (a3 + b3)
             sig_m = a3 / (a3 + b3)
             if B < tau_m:
-                tau = _root(2, B, tau_m, A, B, newton_steps)
+                tau = _root(2, B, tau_m, A, B, bisection_only)
                 cs[m, 0], cs[m, 1] = A / (1.0 - tau), -B / tau
                 m += 1
             if A < sig_m:
-                sig = _root(3, A, sig_m, A, B, newton_steps)
+                sig = _root(3, A, sig_m, A, B, bisection_only)
                 cs[m, 0], cs[m, 1] = A / sig, -B / (1.0 - sig)
                 m += 1
     for j in range(m):
@@ -192,19 +193,54 @@ def critical_angles(R, da, db, gap, out, newton_steps):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _level_point(inside, outside, level, R, sa, sb, da, db):
-    """Bisection for F = level between ``inside`` (F ≤ level) and ``outside`` (F > level),
-    on a stretch where F is monotone; returns a point just beyond it."""
+def _level_point(inside, outside, level, R, sa, sb, da, db, bisection_only):
+    """A point just beyond where F = ``level``, between ``inside`` (F ≤ level) and
+    ``outside`` (F > level) on a stretch where F is monotone, within 1e-3 of its distance
+    from ``inside`` (break points need not be exact).
+
+    False position with the Illinois rule (the value kept at an end that stays is halved)
+    on g = √(F − F(inside)) − √(level − F(inside)), which is nearly linear in θ beyond a
+    minimum of F, where a window's ends are: a few steps where bisection took a dozen. A
+    bisection step wherever false position would not shrink the bracket; bisection alone
+    with ``bisection_only`` (:data:`NEWTON_STEPS`)."""
     start = inside
+    if bisection_only:
+        for _ in range(200):
+            mid = 0.5 * (inside + outside)
+            if mid == inside or mid == outside or abs(outside - inside) <= 1e-3 * abs(inside - start):
+                break
+            if mahalanobis(mid, R, sa, sb, da, db) <= level:
+                inside = mid
+            else:
+                outside = mid
+        return outside
+    base = mahalanobis(inside, R, sa, sb, da, db)
+    target = math.sqrt(max(level - base, 0.0))
+    g_in = -target
+    g_out = math.sqrt(max(mahalanobis(outside, R, sa, sb, da, db) - base, 0.0)) - target
+    side = 0
     for _ in range(200):
-        mid = 0.5 * (inside + outside)
-        # to 1e-3 of the distance from the start: break points need not be exact
-        if mid == inside or mid == outside or abs(outside - inside) <= 1e-3 * abs(inside - start):
+        if abs(outside - inside) <= 1e-3 * abs(inside - start):
             break
-        if mahalanobis(mid, R, sa, sb, da, db) <= level:
-            inside = mid
+        x = 0.5 * (inside + outside)
+        if g_out > g_in:
+            x = inside + (outside - inside) * (g_in / (g_in - g_out))
+        if not (min(inside, outside) < x < max(inside, outside)):
+            x = 0.5 * (inside + outside)
+            if x == inside or x == outside:
+                break
+        f = mahalanobis(x, R, sa, sb, da, db)
+        g = math.sqrt(max(f - base, 0.0)) - target
+        if f <= level:
+            inside, g_in = x, g
+            if side < 0:
+                g_out *= 0.5
+            side = -1
         else:
-            outside = mid
+            outside, g_out = x, g
+            if side > 0:
+                g_in *= 0.5
+            side = 1
     return outside
 
 
@@ -257,22 +293,23 @@ def _underflows(which, R, sa, sb, da, db, fmin):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def circle_points(R, sa, sb, da, db, gap, newton_steps):
+def circle_points(R, sa, sb, da, db, gap, bisection_only):
     """(pts, values): the critical points of F and the axis points, in order along the
     circle from its largest F round to that point again, and F at each; F is monotone
-    between consecutive points. (``newton_steps``: :data:`NEWTON_STEPS`.)"""
+    between consecutive points. (``bisection_only``: :data:`NEWTON_STEPS`.)"""
     angles = np.empty(16)
-    n = critical_angles(R, da, db, gap, angles, newton_steps)
+    n = critical_angles(R, da, db, gap, angles, bisection_only)
     for j in range(n):
         angles[j] = angles[j] % _TWO_PI
     pts = np.sort(angles[:n])
     # start the circle at its largest F, so that no window is cut at θ = 0: a window cut
     # there has ends where the density has not fallen (not the trapezoid rule's premise),
     # and the adaptive rule was seen to misjudge such a pair of pieces (2e-8 relative)
-    first = 0
+    first, largest = 0, mahalanobis(pts[0], R, sa, sb, da, db)
     for j in range(1, n):
-        if mahalanobis(pts[j], R, sa, sb, da, db) > mahalanobis(pts[first], R, sa, sb, da, db):
-            first = j
+        f = mahalanobis(pts[j], R, sa, sb, da, db)
+        if f > largest:
+            first, largest = j, f
     pts = np.concatenate((pts[first:], pts[:first] + _TWO_PI))
     pts = np.append(pts, pts[0] + _TWO_PI)
     values = np.empty(pts.shape[0])
@@ -282,12 +319,12 @@ def circle_points(R, sa, sb, da, db, gap, newton_steps):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def stretch_piece(x0, x1, f0, f1, level, graded, R, sa, sb, da, db):
+def stretch_piece(x0, x1, f0, f1, level, graded, R, sa, sb, da, db, bisection_only):
     """(piece, k, f_low): the part of the monotone stretch [x0, x1] where F ≤ ``level``, as
     k break points in ascending order (with ``graded``, also where the density has fallen
     by e^-1, e^-4, e^-16, e^-64 from the stretch's low end), and F at that low end."""
     low, high, f_low = (x0, x1, f0) if f0 <= f1 else (x1, x0, f1)
-    end = high if max(f0, f1) <= level else _level_point(low, high, level, R, sa, sb, da, db)
+    end = high if max(f0, f1) <= level else _level_point(low, high, level, R, sa, sb, da, db, bisection_only)
     piece = np.empty(6)
     piece[0] = low
     k = 1
@@ -295,7 +332,7 @@ def stretch_piece(x0, x1, f0, f1, level, graded, R, sa, sb, da, db):
         target = f_low + step
         if not graded or target >= min(level, max(f0, f1)):
             break
-        piece[k] = _level_point(low, high, target, R, sa, sb, da, db)
+        piece[k] = _level_point(low, high, target, R, sa, sb, da, db, bisection_only)
         k += 1
     piece[k] = end
     k += 1
@@ -326,7 +363,7 @@ def circle_runs(pts, values, level, graded, R, sa, sb, da, db):
             closes = f0 > level and f1 > level  # and so does a gap
         contiguous = False
         if not closes:
-            piece, k, f_low = stretch_piece(x0, x1, f0, f1, level, graded, R, sa, sb, da, db)
+            piece, k, f_low = stretch_piece(x0, x1, f0, f1, level, graded, R, sa, sb, da, db, False)
             contiguous = used > begin and breaks[used - 1] == piece[0]
         if not contiguous:  # the run so far ends here (a lone point is dropped)
             if used - begin > 1:
@@ -355,7 +392,7 @@ def _integrate(which, R, sa, sb, da, db, gap, graded, q_from):
     first; the run that holds F's minimum is integrated first, and another run whose bound
     is negligible beside it (:func:`_negligible`) is left out. The sum is taken in the
     runs' order along the circle."""
-    pts, values = circle_points(R, sa, sb, da, db, gap, NEWTON_STEPS)
+    pts, values = circle_points(R, sa, sb, da, db, gap, False)
     fmin = values.min()
     if _underflows(which, R, sa, sb, da, db, fmin):
         return 0.0, 0.0, fmin, True

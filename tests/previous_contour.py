@@ -8,8 +8,8 @@ peer that ``benchmarks/collision_probability.py`` measures today's code beside, 
 (``rules_before`` false) the windows' handling alone differs, and the values are the same
 bits. The circle's points and each stretch's break points are found by today's
 functions (``contour.circle_points``, ``contour.stretch_piece``): with ``rules_before``
-the critical points' roots by bisection alone, as they were (``newton_steps`` 0), with
-today's rules by today's Newton steps. In both, q's Gauss–Hermite rules are tried on every
+the critical points' roots and the level points by bisection alone, as they were
+(``bisection_only``), with today's rules by today's Newton and false-position steps. In both, q's Gauss–Hermite rules are tried on every
 run, as they were; ``HERMITE_EVERYWHERE`` is today's code with that alone undone
 (``contour.HERMITE_Q_FROM`` not applied).
 """
@@ -34,7 +34,7 @@ def _integrate(which, R, sa, sb, da, db, gap, graded, rules_before):
     ``graded`` each window is tried by the Gauss–Hermite and trapezoid rules alone (its
     ends and minima found, no inner break points); with it, also by the adaptive rule on
     graded break points."""
-    pts, values = contour.circle_points(R, sa, sb, da, db, gap, 0 if rules_before else contour.NEWTON_STEPS)
+    pts, values = contour.circle_points(R, sa, sb, da, db, gap, rules_before)
     fmin = values.min()
     level = fmin + 2.0 * contour.DROP
     params = np.array([R, sa, sb, da, db, fmin])
@@ -56,7 +56,7 @@ def _integrate(which, R, sa, sb, da, db, gap, graded, rules_before):
                 ok = ok and r[3]
             count = 0
             continue
-        piece, k, _ = contour.stretch_piece(x0, x1, f0, f1, level, graded, R, sa, sb, da, db)
+        piece, k, _ = contour.stretch_piece(x0, x1, f0, f1, level, graded, R, sa, sb, da, db, rules_before)
         start = 0
         if count > 0 and breaks[count - 1] == piece[0]:
             start = 1

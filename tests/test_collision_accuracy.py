@@ -301,7 +301,7 @@ def test_q_skips_the_gauss_hermite_rules_where_they_never_agree_with_the_same_bi
                                                                           c[i, 1, 1], r[i])
             if not edge < 0.0:
                 continue
-            pts, values = contour.circle_points(R, sa, sb, da, db, gap, contour.NEWTON_STEPS)
+            pts, values = contour.circle_points(R, sa, sb, da, db, gap, False)
             fmin = values.min()
             breaks, offsets, counts, lows, runs = contour.circle_runs(pts, values, fmin + 2.0 * contour.DROP, False,
                                                                       R, sa, sb, da, db)
@@ -325,8 +325,11 @@ def test_the_critical_points_found_by_newton_steps_are_the_bisections_to_roundin
     for each, 3.4 µs for the four of a case with a second minimum, a quarter of the time
     around the circle of the slowest cases; Newton's steps from the bracket's low end, once
     bisection has brought it within a factor 2 (papf.planning.contour._root), take 5 or 6.
-    On 9,000 cases of another seed the angles are the bisection's (newton_steps 0, the code
-    before) within 1e-10 rad; at the edges of the domain, a bracket spanning a thousand
+    The window's ends and graded break points, found by bisection to 1e-3 of their distance
+    from the stretch's low end, are now found by false position (contour._level_point).
+    On 9,000 cases of another seed the angles are the bisection's (bisection_only, the code
+    before) within 1e-10 rad, and the level points within 2e-3 of that distance of the
+    bisection's, each beyond its level; at the edges of the domain, a bracket spanning a thousand
     binades and double roots at the astroid's edge, each root is a root to rounding
     (the secular function within 4 ulps of 0) and within the double root's own
     conditioning of the bisection's."""
@@ -335,30 +338,46 @@ def test_the_critical_points_found_by_newton_steps_are_the_bisections_to_roundin
     from references import elongated_cases, tracked_cases
 
     rng = np.random.default_rng(1222)
-    roots = 0
+    roots = level_points = 0
     for cases in (elongated_cases(rng, 3000), random_cases(rng, 3000), tracked_cases(rng, 3000)):
         m, c, r = cases
         for i in range(len(r)):
             _, R, sa, sb, _, _, da, db, gap, _ = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1],
                                                                        c[i, 1, 1], r[i])
             now, before = np.empty(16), np.empty(16)
-            n = contour.critical_angles(R, da, db, gap, now, contour.NEWTON_STEPS)
-            assert contour.critical_angles(R, da, db, gap, before, 0) == n
+            n = contour.critical_angles(R, da, db, gap, now, False)
+            assert contour.critical_angles(R, da, db, gap, before, True) == n
             difference = np.abs(np.angle(np.exp(1j * (now[:n] - before[:n]))))
             assert difference.max() <= 1e-10, i
             roots += n - 4  # less the four axis points
-    assert roots >= 15_000
+            if i % 10 == 0:  # and the level points (window ends, graded breaks) by false position
+                pts, values = contour.circle_points(R, sa, sb, da, db, gap, False)
+                level = values.min() + 2.0 * contour.DROP
+                for j in range(len(pts) - 1):
+                    if pts[j + 1] <= pts[j] or min(values[j], values[j + 1]) > level:
+                        continue
+                    args = (pts[j], pts[j + 1], values[j], values[j + 1], level, True, R, sa, sb, da, db)
+                    fast, k, f_low = contour.stretch_piece(*args, False)
+                    slow, k_slow, _ = contour.stretch_piece(*args, True)
+                    low = pts[j] if values[j] <= values[j + 1] else pts[j + 1]
+                    assert k == k_slow and np.all(np.abs(fast[:k] - slow[:k]) <= 2e-3 * np.abs(slow[:k] - low) + 1e-15)
+                    away = sorted((abs(t - low), contour.mahalanobis(t, R, sa, sb, da, db)) for t in fast[:k] if t != low)
+                    ends = [f for _, f in away]  # F at the graded breaks, then at the window's end
+                    targets = [f_low + step for step in (2.0, 8.0, 32.0, 128.0)][:len(ends) - 1] + [level]
+                    assert all(f > t or t >= max(values[j], values[j + 1]) for f, t in zip(ends, targets))
+                    level_points += len(ends)
+    assert roots >= 15_000 and level_points >= 2000
     eps = np.finfo(float).eps
     for B in (1e-300, 1e-200, 1e-30, 1e-8):  # brackets [B, ~0.5] across up to 1000 binades
-        x, y = contour._root(0, B, math.hypot(0.5, B), 0.5, B, contour.NEWTON_STEPS), contour._root(
-            0, B, math.hypot(0.5, B), 0.5, B, 0)
+        top = math.hypot(0.5, B)
+        x, y = contour._root(0, B, top, 0.5, B, False), contour._root(0, B, top, 0.5, B, True)
         assert abs(contour._secular(0, x, 0.5, B)) <= 4 * eps and x == pytest.approx(y, rel=1e-14)
     A = 0.3
     for gap in (1e-3, 1e-6, 1e-9, 1e-12, 1e-15):  # inside the astroid by ``gap``: a double root as it closes
         a3 = A ** (2.0 / 3.0)
         b3 = 1.0 - gap - a3
         B, top = b3 ** 1.5, b3 / (a3 + b3)
-        x, y = contour._root(2, B, top, A, B, contour.NEWTON_STEPS), contour._root(2, B, top, A, B, 0)
+        x, y = contour._root(2, B, top, A, B, False), contour._root(2, B, top, A, B, True)
         assert B <= x <= top and abs(contour._secular(2, x, A, B)) <= 4 * eps
         assert x == pytest.approx(y, rel=1e-7)  # a double root is known to about sqrt(eps) = 1.5e-8
 
@@ -409,12 +428,12 @@ def test_the_gauss_hermite_rules_agree_within_the_integrands_own_rounding_noise(
         _, R, sa, sb, _, _, da, db, gap, _ = general._scaled_frame(mu[i, 0], mu[i, 1], cov[i, 0, 0], cov[i, 0, 1],
                                                                    cov[i, 1, 1], r[i])
         angles = np.empty(16)
-        n = contour.critical_angles(R, da, db, gap, angles, contour.NEWTON_STEPS)
+        n = contour.critical_angles(R, da, db, gap, angles, False)
         centre = min(angles[:n], key=lambda t: contour.mahalanobis(t, R, sa, sb, da, db))
         fmin = contour.mahalanobis(centre, R, sa, sb, da, db)
         level = fmin + 2.0 * contour.DROP
-        a = contour._level_point(centre, centre - 0.5, level, R, sa, sb, da, db)
-        b = contour._level_point(centre, centre + 0.5, level, R, sa, sb, da, db)
+        a = contour._level_point(centre, centre - 0.5, level, R, sa, sb, da, db, False)
+        b = contour._level_point(centre, centre + 0.5, level, R, sa, sb, da, db, False)
         params = np.array([R, sa, sb, da, db, fmin])
         breaks = np.array([a, centre, b])
         tolerance = contour.hermite_tolerance(R, sa, fmin)
