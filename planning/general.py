@@ -14,9 +14,9 @@ Each case goes, in order, to the first of these that applies:
    logarithms (R down to 1e−300 σ);
 4. otherwise p along minor-axis chords (:mod:`papf.planning.chords`) and, when p > 0.99 (the
    mean is then inside the disk), q = 1 − p around the circle (:mod:`papf.planning.contour`);
-   where a bound already puts p above 0.995 (the mean inside the disk, at least
-   √(2 ln 200) σ_major from its boundary), q alone, without the chord integral whose value
-   would be discarded; the gradient always around the circle.
+   where a bound already puts q below 0.0099 (:func:`complement_bound`), q alone, without
+   the chord integral whose value would be discarded; the gradient always around the
+   circle.
 
 Lengths are first divided by a power of two near σ_major (:mod:`papf.planning.eigenframe`),
 so no product over- or underflows whatever the units, and the determinant is formed
@@ -43,6 +43,10 @@ COMPLEMENT_FROM = 0.99
 # it, q ≤ e^{−SURELY_INSIDE} = 0.005 (the far-field bound), so p > COMPLEMENT_FROM with room
 # to spare: q is integrated at once, without first integrating p only to discard it.
 SURELY_INSIDE = math.log(200.0)
+# Where :func:`complement_bound` puts q below this, p > COMPLEMENT_FROM whatever the chord
+# rule's error (10⁻⁹ relative), so the chord rule would only have sent the case on to q:
+# q is integrated at once (the far-field bound alone is SURELY_INSIDE's).
+SURELY_INSIDE_Q = 0.0099
 
 OK, OUTSIDE_DOMAIN, NOT_CONVERGED = 0, 1, 2
 
@@ -77,6 +81,29 @@ def _log_base(R, sa, sb, da, db):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _tails(w, d, s):
+    """P(|x| > w) for x ~ N(d, s²), w ≥ 0."""
+    return 0.5 * (math.erfc((w - d) / (math.sqrt(2.0) * s)) + math.erfc((w + d) / (math.sqrt(2.0) * s)))
+
+
+@numba.njit(cache=True, error_model="numpy")
+def complement_bound(R, sa, sb, da, db, edge):
+    """An upper bound on q for a mean inside the disk (``edge`` < 0, the boundary −edge
+    from it), in the eigenframe: the smaller of the far-field bound e^{−edge²/(2σ_b²)} and
+    the mass outside a rectangle inscribed in the disk, [−w_a, w_a] × [−w_b, w_b] with
+    w_a = |d_a| + 8σ_a and w_b = √(R² − w_a²), which is at most P(|x_a| > w_a) + P(|x_b| >
+    w_b). For an elongated belief the second is about the mass beyond the circle along its
+    major axis, where the first is e^{−ρ²/2} at ρ standard deviations: at 2.9 σ_major, 0.004
+    against 0.015."""
+    far = math.exp(-0.5 * (edge / sb) ** 2)
+    wa = abs(da) + 8.0 * sa
+    if not wa < R:
+        return far
+    wb = math.sqrt((R - wa) * (R + wa))
+    return min(far, _tails(wa, da, sa) + _tails(wb, db, sb))
+
+
+@numba.njit(cache=True, error_model="numpy")
 def probability_case(mx, my, sxx, sxy, syy, R):
     """(p, q, status) of one validated case."""
     k, R, sa, sb, uax, uay, da, db, gap, edge = _scaled_frame(mx, my, sxx, sxy, syy, R)
@@ -88,7 +115,9 @@ def probability_case(mx, my, sxx, sxy, syy, R):
     if small:
         p = math.exp(_log_base(R, sa, sb, da, db)) * (1.0 + RR * (g2 - trace) / 8.0)
         return p, 1.0 - p, OK
-    surely_inside = edge < 0.0 and edge * edge >= 2.0 * sb * sb * SURELY_INSIDE  # p > 0.995: only q is needed
+    # p > 0.99 by a bound: only q is needed
+    surely_inside = edge < 0.0 and (edge * edge >= 2.0 * sb * sb * SURELY_INSIDE
+                                    or complement_bound(R, sa, sb, da, db, edge) <= SURELY_INSIDE_Q)
     if not surely_inside:
         p, ok = chords.probability(R, sa, sb, da, db)
     if surely_inside or p > COMPLEMENT_FROM:

@@ -228,6 +228,51 @@ def test_the_general_method_goes_straight_to_q_where_a_bound_puts_p_above_0995_w
     np.testing.assert_array_equal(now, before)
 
 
+def test_q_is_integrated_at_once_where_a_rectangle_in_the_disk_bounds_it_below_0_0099_with_the_same_bits():
+    """An elongated belief whose mean is inside the disk, the circle 2-3 σ_major away along
+    its major axis: p is about 0.99-0.999, the far-field bound (q ≤ e^{-ρ²/2}, 0.015 at
+    2.9 σ_major) cannot tell that p > 0.99, and the general method integrated p along the
+    chords only to discard it and integrate q around the circle (about 20 µs, the slowest
+    cases of the benchmark's sets). The mass outside a rectangle inscribed in the disk
+    (papf.planning.general.complement_bound) bounds q closely there (a median 1.23 times q
+    where q is 1e-4 to 0.02 here); where it is below 0.0099, q is integrated at once.
+    Checked on 6,000 cases of another seed: the bound is never below q, it certifies 1,058
+    cases the far-field bound does not (372 it does),
+    and p is the same bits as the code path that always integrated p first
+    (tests/references.py previous_general_probability)."""
+    from papf.planning import general
+
+    from references import previous_general_probability, rotated_covariances
+
+    rng = np.random.default_rng(1223)
+    n = 6000
+    radius = rng.uniform(0.5, 10.0, n)
+    sb = radius / rng.uniform(1.5, 4.5, n)  # the circle 1.5-4.5 σ_major from the centre
+    sa = sb / np.sqrt(10 ** rng.uniform(0.5, 4.0, n))
+    cov = rotated_covariances(sa, sb, theta := rng.uniform(0, np.pi, n))
+    # the mean off the centre by up to 1 σ_major along the major axis and 60 σ_minor across
+    along, across = sb * rng.uniform(-1.0, 1.0, n), sa * rng.uniform(-60.0, 60.0, n)
+    major = np.stack([np.cos(theta), np.sin(theta)], axis=-1)  # rotated_covariances' major axis
+    minor = np.stack([-np.sin(theta), np.cos(theta)], axis=-1)
+    mu = along[:, None] * major + across[:, None] * minor
+    _, m, c, r = _prepare(mu, cov, radius)
+    q = probability_of_all(m, c, r, True)
+    bounds, old_rule = np.full(n, np.inf), np.zeros(n, bool)
+    for i in range(n):
+        _, R, a, b, _, _, da, db, _, edge = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1], c[i, 1, 1],
+                                                                  r[i])
+        if edge < 0.0:
+            bounds[i] = general.complement_bound(R, a, b, da, db, edge)
+            old_rule[i] = edge * edge >= 2.0 * b * b * general.SURELY_INSIDE
+    inside = np.isfinite(bounds)
+    assert np.all(bounds[inside] >= q[inside] * (1.0 - 1e-9))
+    near = inside & (q > 1e-4) & (q < 0.02)  # where it decides
+    assert np.median(bounds[near] / q[near]) <= 1.5
+    certified = inside & (bounds <= general.SURELY_INSIDE_Q)
+    assert (certified & ~old_rule).sum() >= 800
+    np.testing.assert_array_equal(probability_of_all(m, c, r, False), previous_general_probability(m, c, r))
+
+
 def test_a_window_whose_peak_is_negligible_is_bounded_and_left_out_with_the_same_bits():
     """Where F, the squared Mahalanobis distance along the circle, has a second minimum
     just under the windows' cut (the density there e^{-60} or less of the main window's),
