@@ -203,11 +203,12 @@ def risk_sampling_rollout_cases(seed=3, max_steps=900):
 
 def general_beside_previous(label, mu, cov, radius):
     """On the cases of a batch the ray rule does not certify: the general method now beside
-    the code path before it went straight to q where a bound puts p above 0.995
-    (tests/references.py previous_general_probability), in turn, best of 3 each; the values
-    asserted equal, bit for bit."""
+    the code path before it went straight to q where a bound puts p above 0.99 (the far-field
+    bound since 2026-12-18, the rectangle inscribed in the disk since 2026-12-20:
+    papf.planning.general.complement_bound; tests/references.py previous_general_probability
+    integrates p first always), in turn, best of 3 each; the values asserted equal, bit for
+    bit."""
     from papf.planning import rays
-    from papf.planning.general import SURELY_INSIDE
     from references import previous_general_probability
 
     _, m, c, r = _prepare(mu, cov, radius)
@@ -220,12 +221,23 @@ def general_beside_previous(label, mu, cov, radius):
     for _ in range(3):
         times["now"].append(best_of(lambda: probability_of_all(m, c, r, False), repeat=1))
         times["before"].append(best_of(lambda: previous_general_probability(m, c, r), repeat=1))
-    lam_max = np.linalg.eigvalsh(c)[:, 1]
-    gap = r - np.hypot(m[:, 0], m[:, 1])
-    shortcut = (gap > 0) & (gap**2 >= 2.0 * lam_max * SURELY_INSIDE)
+    shortcut = _q_only(m, c, r)
     now, before = (min(t) / len(r) * 1e6 for t in (times["now"], times["before"]))
     print(f"{label:<34s} {len(r):12,d} cases take the general method ({shortcut.mean():.0%} of them q only): "
           f"{now:.2f} us a case, the code path before {before:.2f} us ({before / now:.2f}x; the same bits)")
+
+
+def _q_only(m, c, r):
+    """Which cases the general method takes to q at once (papf.planning.general.probability_case's test)."""
+    from papf.planning import general
+
+    shortcut = np.zeros(len(r), bool)
+    for i in range(len(r)):
+        _, R, sa, sb, _, _, da, db, _, edge = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1],
+                                                                    c[i, 1, 1], r[i])
+        shortcut[i] = edge < 0.0 and (edge * edge >= 2.0 * sb * sb * general.SURELY_INSIDE
+                                      or general.complement_bound(R, sa, sb, da, db, edge) <= general.SURELY_INSIDE_Q)
+    return shortcut
 
 
 def contour_beside_previous(label, mu, cov, radius):
