@@ -15,9 +15,10 @@ relative accuracy however small it is.
 F is a trigonometric polynomial of degree two, so it has at most four critical points
 on the circle (two minima at most); they are the roots of Eberly's secular equation for
 the distance from a point to an ellipse (the circle in whitened coordinates), each found
-by bisection on a branch where that equation is monotone. Between consecutive critical
-points F is monotone, so the set where e^{−F/2} is within e^{−DROP} of its maximum is
-found exactly by bisection, and graded break points (where the density has fallen by
+on a branch where that equation is decreasing and convex, by bisection to a factor of 2
+and Newton's steps from there. Between consecutive critical points F is monotone, so the
+set where e^{−F/2} is within e^{−DROP} of its maximum is found by false position on each
+stretch, and graded break points (where the density has fallen by
 e^{−1}, e^{−4}, e^{−16}, e^{−64}) let adaptive Gauss–Kronrod see a peak however narrow.
 A window that is one Gaussian bump (a sharp belief's usual shape) is first tried with two
 Gauss–Hermite rules centred on its minimum of F; when they agree, that is the integral.
@@ -79,6 +80,23 @@ def _secular_slope(branch, x, A, B):
     return 2.0 * (B * B / (1.0 - x) ** 3 - A * A / x ** 3)
 
 
+@numba.njit(cache=True, error_model="numpy")
+def _bisect(branch, lo, hi, A, B, ratio):
+    """Geometric bisection of [lo, hi] for the root of a branch of :func:`_secular` (≥ 0
+    at lo) until hi ≤ ``ratio`` lo or no midpoint is left between them; (lo, hi)."""
+    for _ in range(300):
+        if not hi > ratio * lo:
+            break
+        mid = math.sqrt(lo) * math.sqrt(hi)
+        if not (lo < mid < hi):
+            break
+        if _secular(branch, mid, A, B) > 0.0:
+            lo = mid
+        else:
+            hi = mid
+    return lo, hi
+
+
 # Newton steps tried before the bisection is left to finish alone (it converges in 5 or 6
 # from a bracket [lo, 2 lo]; more only beside a double root, at the astroid's edge). The
 # functions that take ``bisection_only`` find their roots and level points as before
@@ -95,16 +113,7 @@ def _root(branch, lo, hi, A, B, bisection_only):
     quadratically, in 5 or 6 from there instead of the bisection's 50-odd; bisection
     finishes any that does not (a double root at the astroid's edge). At most
     :data:`NEWTON_STEPS` of them; none with ``bisection_only``."""
-    for _ in range(300):
-        if not hi > 2.0 * lo:
-            break
-        mid = math.sqrt(lo) * math.sqrt(hi)
-        if not (lo < mid < hi):
-            break
-        if _secular(branch, mid, A, B) > 0.0:
-            lo = mid
-        else:
-            hi = mid
+    lo, hi = _bisect(branch, lo, hi, A, B, 2.0)
     x = lo
     for _ in range(0 if bisection_only else NEWTON_STEPS):
         g = _secular(branch, x, A, B)
@@ -118,14 +127,7 @@ def _root(branch, lo, hi, A, B, bisection_only):
         if nxt <= x:  # no representable progress: x is the root to the last bit
             return x
         x = nxt
-    for _ in range(300):
-        mid = math.sqrt(lo) * math.sqrt(hi)
-        if not (lo < mid < hi):
-            break
-        if _secular(branch, mid, A, B) > 0.0:
-            lo = mid
-        else:
-            hi = mid
+    lo, hi = _bisect(branch, lo, hi, A, B, 1.0)
     return math.sqrt(lo) * math.sqrt(hi)
 
 
