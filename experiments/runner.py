@@ -440,22 +440,32 @@ def _run(spec, directory, executor, make, force, retry_failed, progress, flush_s
     window = max(4, 4 * (getattr(executor, "_max_workers", None) or os.cpu_count() or 1))
 
     def submit(chunk, attempt):
-        in_flight[executor.submit(run_chunk, chunk, spec.seed, spec.steps, spec.spec_hash)] = (chunk, attempt)
+        """Submit a chunk; False when the pool is broken (a worker died since the last wait),
+        the chunk kept to be submitted again to the next pool (it never ran)."""
+        try:
+            in_flight[executor.submit(run_chunk, chunk, spec.seed, spec.steps, spec.spec_hash)] = (chunk, attempt)
+        except BrokenProcessPool:
+            retry_queue.append((chunk, attempt))
+            return False
+        return True
 
     try:
         while True:
+            broken = False
             while len(in_flight) < window:
                 if retry_queue:
-                    submit(*retry_queue.pop())
-                    continue
-                chunk = next(queue, None)
-                if chunk is None:
+                    item = retry_queue.pop()
+                else:
+                    chunk = next(queue, None)
+                    if chunk is None:
+                        break
+                    item = (chunk, 0)
+                if not submit(*item):
+                    broken = True
                     break
-                submit(chunk, 0)
-            if not in_flight:
+            if not in_flight and not broken:
                 break
-            finished_now, _ = wait(list(in_flight), return_when=FIRST_COMPLETED)
-            broken = False
+            finished_now = wait(list(in_flight), return_when=FIRST_COMPLETED)[0] if in_flight else ()
             for future in finished_now:
                 chunk, attempt = in_flight.pop(future)
                 try:

@@ -258,8 +258,11 @@ def test_a_failing_run_becomes_a_row_and_retry_failed_reruns_it(tmp_path, monkey
 
 # --- killed at any point --------------------------------------------------------------------
 
+# 120 runs in about 17 chunks: enough that the grid is still running after 5 shards on a
+# fast machine (with 40 runs, 6 chunks, the last was sometimes done before the kill)
+KILL_RUNS = 120
 KILL_SPEC = """
-replicates = 10
+replicates = 30
 seed = 11
 [base]
 scenario = "paper-case1"
@@ -303,13 +306,13 @@ def test_sigkill_and_rerun_gives_the_uninterrupted_table(tmp_path, backend, unin
         os.killpg(process.pid, signal.SIGKILL)  # the runner and every worker it started
         process.wait()
         written.append(len(load_results(out)[0]) if list((out / "runs").glob("part-*.parquet")) else 0)
-    assert written[-1] < 40  # killed part-way through
+    assert written[-1] < KILL_RUNS  # killed part-way through
     finish = subprocess.run([sys.executable, "-m", "papf.experiments.cli", "grid", "run", str(spec), "--out", str(out),
                              *backend, "--quiet"], capture_output=True, text=True)
     assert finish.returncode == 0, finish.stderr
     killed, _ = table(out)
     pd.testing.assert_frame_equal(killed, expected)
-    assert killed["run_id"].is_unique and len(killed) == 40
+    assert killed["run_id"].is_unique and len(killed) == KILL_RUNS
 
 
 # --- analysis ---------------------------------------------------------------------------
@@ -435,14 +438,14 @@ def _cli(*args):
 
 def test_a_second_runner_is_refused_naming_the_holder_and_no_row_is_lost(tmp_path):
     # long enough (about 15 s on one worker, several times the others' start-up) that it is still running when the others try
-    spec = write_spec(tmp_path, KILL_SPEC.replace("replicates = 10", "replicates = 40"))
+    spec = write_spec(tmp_path, KILL_SPEC.replace("replicates = 30", "replicates = 40"))
     out = tmp_path / "busy"
     first = _papf(str(spec), "--out", str(out), "--workers", "1", "--quiet", "--flush-every", "0")
     assert _wait_for(lambda: (out / ".papf-lock").exists() and (out / ".papf-lock").read_text())
     second = _cli("grid", "run", str(spec), "--out", str(out), "--workers", "1", "--quiet")
     assert second.returncode == 2 and second.stderr.count("\n") == 1, second.stderr
     assert f"being written by another grid runner (pid {first.pid} on" in second.stderr
-    other = write_spec(tmp_path, KILL_SPEC.replace("replicates = 10", "replicates = 3"), "other.toml")
+    other = write_spec(tmp_path, KILL_SPEC.replace("replicates = 30", "replicates = 3"), "other.toml")
     forced = _cli("grid", "run", str(other), "--out", str(out), "--force", "--quiet")  # never under a runner
     assert forced.returncode == 2 and "being written by another grid runner" in forced.stderr
     assert first.poll() is None, "the first runner finished before the others were tried"
@@ -464,7 +467,7 @@ def test_runners_started_together_one_runs_and_the_table_is_complete(tmp_path, u
     codes = sorted(p.wait(timeout=180) for p in processes)
     assert codes == [0, 2, 2]
     pd.testing.assert_frame_equal(table(out)[0], expected)
-    assert len(pd.read_parquet(out / "runs")) == 40
+    assert len(pd.read_parquet(out / "runs")) == KILL_RUNS
 
 
 def test_a_lock_left_by_a_dead_runner_is_taken_over(tmp_path):
@@ -506,7 +509,7 @@ def test_a_killed_worker_costs_at_most_its_runs(tmp_path, uninterrupted):
     stdout, stderr = process.communicate(timeout=180)
     assert process.returncode == 0, stderr
     runs = table(out)[0]
-    assert len(runs) == 40 and runs["run_id"].is_unique
+    assert len(runs) == KILL_RUNS and runs["run_id"].is_unique
     ok = runs["status"] == "ok"
     # retried once: every run is there, and those that ran are exactly the uninterrupted ones
     pd.testing.assert_frame_equal(runs[ok].reset_index(drop=True), expected[ok].reset_index(drop=True))
