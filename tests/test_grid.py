@@ -437,8 +437,9 @@ def _cli(*args):
 
 
 def test_a_second_runner_is_refused_naming_the_holder_and_no_row_is_lost(tmp_path):
-    # long enough (about 15 s on one worker, several times the others' start-up) that it is still running when the others try
-    spec = write_spec(tmp_path, KILL_SPEC.replace("replicates = 30", "replicates = 40"))
+    # long enough that it is still running when the others try: 400 runs, about 18 s on one worker at this
+    # machine's fastest hour (160 runs, 7 s then, were sometimes done before the others had started)
+    spec = write_spec(tmp_path, KILL_SPEC.replace("replicates = 30", "replicates = 100"))
     out = tmp_path / "busy"
     first = _papf(str(spec), "--out", str(out), "--workers", "1", "--quiet", "--flush-every", "0")
     assert _wait_for(lambda: (out / ".papf-lock").exists() and (out / ".papf-lock").read_text())
@@ -454,8 +455,8 @@ def test_a_second_runner_is_refused_naming_the_holder_and_no_row_is_lost(tmp_pat
     resumed = _cli("grid", "run", str(spec), "--out", str(out), "--workers", "2", "--quiet")
     assert resumed.returncode == 0, resumed.stderr
     runs = table(out)[0]
-    assert len(runs) == 160 and runs["run_id"].is_unique and (runs["status"] == "ok").all()
-    assert len(pd.read_parquet(out / "runs")) == 160  # no run written twice either
+    assert len(runs) == 400 and runs["run_id"].is_unique and (runs["status"] == "ok").all()
+    assert len(pd.read_parquet(out / "runs")) == 400  # no run written twice either
 
 
 def test_runners_started_together_one_runs_and_the_table_is_complete(tmp_path, uninterrupted):
