@@ -235,8 +235,7 @@ def _q_only(m, c, r):
     for i in range(len(r)):
         _, R, sa, sb, _, _, da, db, _, edge = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1],
                                                                     c[i, 1, 1], r[i])
-        shortcut[i] = edge < 0.0 and (edge * edge >= 2.0 * sb * sb * general.SURELY_INSIDE
-                                      or general.complement_bound(R, sa, sb, da, db, edge) <= general.SURELY_INSIDE_Q)
+        shortcut[i] = edge < 0.0 and general.complement_bound(R, sa, sb, da, db, edge) <= general.SURELY_INSIDE_Q
     return shortcut
 
 

@@ -39,14 +39,14 @@ FAR_EXPONENT = 750.0
 SMALL_DISK = 1e-5
 # Above this p, q is integrated directly instead of taken as 1 − p.
 COMPLEMENT_FROM = 0.99
-# With the mean inside the disk and the boundary at least √(2·SURELY_INSIDE) σ_major from
-# it, q ≤ e^{−SURELY_INSIDE} = 0.005 (the far-field bound), so p > COMPLEMENT_FROM with room
-# to spare: q is integrated at once, without first integrating p only to discard it.
-SURELY_INSIDE = math.log(200.0)
 # Where :func:`complement_bound` puts q below this, p > COMPLEMENT_FROM whatever the chord
 # rule's error (10⁻⁹ relative), so the chord rule would only have sent the case on to q:
-# q is integrated at once (the far-field bound alone is SURELY_INSIDE's).
+# q is integrated at once, without first integrating p only to discard it.
 SURELY_INSIDE_Q = 0.0099
+# The far-field part of that bound alone: with the mean inside the disk and the boundary
+# at least √(2·SURELY_INSIDE) σ_major from it, q ≤ e^{−SURELY_INSIDE} = 0.005 (the rule of
+# 2026-12-18, which the bound's far field includes; the tests name that set by it).
+SURELY_INSIDE = math.log(200.0)
 
 OK, OUTSIDE_DOMAIN, NOT_CONVERGED = 0, 1, 2
 
@@ -115,9 +115,7 @@ def probability_case(mx, my, sxx, sxy, syy, R):
     if small:
         p = math.exp(_log_base(R, sa, sb, da, db)) * (1.0 + RR * (g2 - trace) / 8.0)
         return p, 1.0 - p, OK
-    # p > 0.99 by a bound: only q is needed
-    surely_inside = edge < 0.0 and (edge * edge >= 2.0 * sb * sb * SURELY_INSIDE
-                                    or complement_bound(R, sa, sb, da, db, edge) <= SURELY_INSIDE_Q)
+    surely_inside = edge < 0.0 and complement_bound(R, sa, sb, da, db, edge) <= SURELY_INSIDE_Q  # only q is needed
     if not surely_inside:
         p, ok = chords.probability(R, sa, sb, da, db)
     if surely_inside or p > COMPLEMENT_FROM:

@@ -9,9 +9,9 @@ peer that ``benchmarks/collision_probability.py`` measures today's code beside, 
 bits. The circle's points and each stretch's break points are found by today's
 functions (``contour.circle_points``, ``contour.stretch_piece``): with ``rules_before``
 the critical points' roots and the level points by bisection alone, as they were
-(``bisection_only``), with today's rules by today's Newton and false-position steps. In both, q's Gauss–Hermite rules are tried on every
-run, as they were; ``HERMITE_EVERYWHERE`` is today's code with that alone undone
-(``contour.HERMITE_Q_FROM`` not applied).
+(``bisection_only``); with today's rules by today's Newton and false-position steps. In
+both, q's Gauss–Hermite rules are tried on every run, as they were. ``HERMITE_EVERYWHERE``
+is today's code with that alone undone (``contour.HERMITE_Q_FROM`` not applied).
 """
 
 from __future__ import annotations

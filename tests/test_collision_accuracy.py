@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 
 import mpmath
-
 import numpy as np
 import pytest
 
@@ -237,9 +236,8 @@ def test_q_is_integrated_at_once_where_a_rectangle_in_the_disk_bounds_it_below_0
     (papf.planning.general.complement_bound) bounds q closely there (a median 1.23 times q
     where q is 1e-4 to 0.02 here); where it is below 0.0099, q is integrated at once.
     Checked on 6,000 cases of another seed: the bound is never below q, it certifies 1,058
-    cases the far-field bound does not (372 it does),
-    and p is the same bits as the code path that always integrated p first
-    (tests/references.py previous_general_probability)."""
+    cases the far-field bound does not (372 it does), and p is the same bits as the code
+    path that always integrated p first (tests/references.py previous_general_probability)."""
     from papf.planning import general
 
     from references import previous_general_probability, rotated_covariances
