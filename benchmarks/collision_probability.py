@@ -1,6 +1,7 @@
 """Benchmark of eq. (12): evaluations per second, per-call latency, and one paper episode.
 
-Run: ``make bench`` (or ``.venv/bin/python benchmarks/collision_probability.py``). One core
+Run: ``make bench`` (or ``.venv/bin/python benchmarks/collision_probability.py [--seed N]``;
+the batches are drawn from the root seed N, 2026 by default). One core
 (numba kernels run single-threaded). Prints the figures the README quotes.
 """
 
@@ -143,6 +144,7 @@ def chord_rule_stages(label, mu, cov, radius):
     whole (the rest is the nested trapezoid rule; the adaptive rule where that does not
     certify), each a compiled loop over those cases, best of 3."""
     import numba
+    import previous_chord_rule
 
     from papf.planning import chords, general, rays
     from papf.planning.collision import _prepare
@@ -171,6 +173,14 @@ def chord_rule_stages(label, mu, cov, radius):
                 total += t_lo + t_hi
         return total
 
+    @numba.njit
+    def values(R, sa, sb, da, db, out, before):
+        for i in range(R.shape[0]):
+            if before:
+                out[i] = previous_chord_rule.chord_probability(R[i], sa[i], sb[i], da[i], db[i])[0]
+            else:
+                out[i] = chords.probability(R[i], sa[i], sb[i], da[i], db[i])[0]
+
     per_case = {}
     for upto in (1, 2, 3):
         stages(*(a[:10] for a in args), upto)
@@ -178,6 +188,21 @@ def chord_rule_stages(label, mu, cov, radius):
     print(f"{label:<34s} {len(args[0]):12,d} cases take the chord rule: {per_case[3]:.2f} us a case, of which the "
           f"mode {per_case[1]:.2f}, the window's ends {per_case[2] - per_case[1]:.2f} and the integral "
           f"{per_case[3] - per_case[2]:.2f}")
+    # beside the rule before its curvature bounds (tests/previous_chord_rule.py), in turn
+    now, before = np.empty(len(args[0])), np.empty(len(args[0]))
+    seconds = {True: [], False: []}
+    for flag, out in ((False, now), (True, before)):
+        values(*(a[:10] for a in args), out[:10], flag)  # compiled before the clock starts
+    for _ in range(3):
+        for flag, out in ((False, now), (True, before)):
+            start = time.perf_counter()
+            values(*args, out, flag)
+            seconds[flag].append(time.perf_counter() - start)
+    keep = before >= 1e-300
+    worst = np.max(np.abs(now[keep] / before[keep] - 1))
+    print(f"{label + ', beside the rule before':<34s} {min(seconds[True]) / len(now) * 1e6:12.2f} us a case before, "
+          f"{min(seconds[False]) / len(now) * 1e6:.2f} now: {min(seconds[True]) / min(seconds[False]):.2f}x "
+          f"(best of 3 in turn); values within {worst:.1e}")
 
 
 def risk_sampling_rollout_cases(seed=3, max_steps=900):
@@ -323,13 +348,13 @@ def three_obstacle_calls(label, mu, cov, radius, calls=2000):
           f"medians {np.median(ours) / np.median(plain):.2f})")
 
 
-def main():
-    rng = np.random.default_rng(2026)
+def main(seed: int = 2026):
+    rng = np.random.default_rng(seed)
     planner = planner_cases(rng, N)
     domain = random_cases(rng, N)
     elongated = elongated_cases(rng, N)
     mixed = tuple(np.concatenate([a[: int(0.9 * N)], b[: N - int(0.9 * N)]]) for a, b in zip(planner, domain))
-    print(f"collision_probability on batches of {N:,} cases, one core")
+    print(f"collision_probability on batches of {N:,} cases (root seed {seed}), one core")
     rate_planner = throughput("planner cases", *planner)
     throughput("mixed: 90 % planner, 10 % domain", *mixed)
     throughput("accuracy domain (hard cases)", *domain)
@@ -341,6 +366,7 @@ def main():
     split_by_method("elongated, by method", *elongated)
     split_by_method("accuracy domain, by method", *domain)
     chord_rule_stages("elongated, the chord rule's stages", *elongated)
+    chord_rule_stages("accuracy domain, the chord rule", *domain)
     general_beside_previous("elongated, the general method", *elongated)
     general_beside_previous("risk-sampling's rollouts, EKF", *risk_sampling_rollout_cases())
     contour_beside_previous("elongated", *(a[:20_000] for a in elongated))
@@ -457,4 +483,8 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seed", type=int, default=2026, help="root seed of the batches (default 2026)")
+    main(parser.parse_args().seed)

@@ -9,10 +9,12 @@ the minor axis with the probability across each chord in closed form,
 f is log-concave on (−R, R): φ_a is, and ln D is concave and increasing in h (Prékopa)
 while h is concave in t. So its mass sits around one mode, which lies between
 clip(d_a, −R, R) and 0 (both factors fall beyond that bracket), and outside the bracket f
-falls at least as fast as φ_a. The mode is found from the sign of the slope of ln f
-(which decreases), the window's ends by Newton steps on ln f from outside (each an outer
-bound, by concavity) for where ln f has dropped by ``DROP`` (mass outside it: below
-e^{−DROP}/(1 − e^{−DROP}) of the total, by concavity). The window is integrated in
+falls at least as fast as φ_a; and (ln f)'' ≤ −1/σ_a², since ln φ_a'' = −1/σ_a². The mode
+is found from the slope of ln f (which decreases at least at that rate, so that one slope
+bounds how far away and how much higher the maximum is), the window's ends by Newton
+steps on ln f from outside (each an outer bound, by concavity), starting where that
+curvature bound already puts ln f below its maximum less ``DROP`` (mass outside the
+window: below e^{−DROP}/(1 − e^{−DROP}) of the total, by concavity). The window is integrated in
 t = R sin s, where the integrand is an entire function of s that is even about the chord's
 ends s = ±π/2: by the trapezoid rule, halved until three nested rules certify it (it
 converges faster than geometrically, as for a Gaussian), and by adaptive Gauss–Kronrod
@@ -42,8 +44,8 @@ DROP = 32.0
 # and the last difference below ``SANITY``; otherwise the adaptive rule decides. The
 # tolerance is far below the 1e-9 promised, because q = 1 − p is taken from p up to
 # p = ``general.COMPLEMENT_FROM`` (0.99), which multiplies p's error by up to 100.
-START_INTERVALS = 8
-MAX_INTERVALS = 512
+START_INTERVALS = 20
+MAX_INTERVALS = 640
 TRAPEZOID_RTOL = 1e-13
 SANITY = 1e-9
 NOISE = 1e-16
@@ -61,6 +63,11 @@ ACCEPT = 1e-10
 MODE_LOSS = 0.05
 # The window's ends are outer bounds within this fraction of their distance from the mode.
 CROSSING_RTOL = 0.02
+# Beyond REACH σ_a from the mode ln f is below its maximum less DROP (see ``window``); a
+# chord's end within END_NEAR σ_a of the mode is taken as the window's end (where D has no
+# cliff before it).
+REACH = math.sqrt(2.0 * (DROP + MODE_LOSS)) + math.sqrt(2.0 * MODE_LOSS)
+END_NEAR = 2.0
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -100,17 +107,17 @@ def _integrand(s, R, sa, sb, da, db, peak, offset, direct):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _trapezoid(a, b, tolerance, R, sa, sb, da, db, peak, offset, direct):
+def _trapezoid(a, b, tolerance, R, sa, sb, da, db, peak, offset, direct, start, limit):
     """(∫_a^b f/f(mode) dt/ds ds, certified) by the trapezoid rule in s, halving the step
-    until the error extrapolated from three nested rules is below ``tolerance`` (relative)
-    or ``MAX_INTERVALS`` is reached.
+    from ``start`` intervals (a multiple of 4) until the error extrapolated from three nested
+    rules is below ``tolerance`` (relative) or ``limit`` intervals are reached.
 
     The integrand is an entire function of s; at a window's end it has either fallen by
     e^{−DROP} or the end is a chord's end s = ±π/2, about which it is even
     (g(π − s) = g(s)), so that the rule's end corrections vanish there; so the rule
     converges faster than geometrically, as for a Gaussian, and the differences of the
     nested rules measure it (as in :func:`papf.planning.rays._converged`)."""
-    n = START_INTERVALS
+    n = start
     step = (b - a) / n
     ends = 0.5 * (_integrand(a, R, sa, sb, da, db, peak, offset, direct)
                   + _integrand(b, R, sa, sb, da, db, peak, offset, direct))
@@ -131,7 +138,7 @@ def _trapezoid(a, b, tolerance, R, sa, sb, da, db, peak, offset, direct):
                     return t2, True
             elif d2 * (d2 / d1) ** 2 <= tolerance * t2:
                 return t2, True
-        if 2 * n > MAX_INTERVALS:
+        if 2 * n > limit:
             return t2, False
         extra = 0.0
         for k in range(n):
@@ -162,20 +169,37 @@ def _mode(lo, hi, R, sa, sb, da, db):
     """(t, ln f(t)) near the maximum of the log-concave ln f over [lo, hi]: within
     ``MODE_LOSS`` of it in ln f.
 
-    The slope d ln f/dt decreases (concavity), so its sign change is bracketed and the
-    bracket [a, b] shrunk (false position and bisection in turn) until
-    max(slope(a), −slope(b))·(b − a) ≤ ``MODE_LOSS``, which bounds how far the maximum can
-    lie above ln f at the ends of the bracket."""
-    fa, ga = _log_f_slope(lo, R, sa, sb, da, db)
-    if hi <= lo or ga <= 0.0:
-        return lo, fa
-    fb, gb = _log_f_slope(hi, R, sa, sb, da, db)
-    if gb >= 0.0:
-        return hi, fb
-    a, b = lo, hi
+    ln f = ln φ_a + ln D(h(t)) with ln D(h(t)) concave, so (ln f)'' ≤ −1/σ_a² everywhere:
+    from a point of slope g the maximum is at most g²σ_a²/2 higher (``flat``) and lies
+    within g σ_a² of it. The search starts at clip(d_a, −R, R), the end of the bracket
+    where φ_a peaks, takes that step to the bracket's other side, and shrinks the bracket
+    (false position and bisection in turn) until a point is flat or the tangents at the
+    bracket's ends, which bound the concave ln f from above, cross within ``MODE_LOSS``
+    of the better end."""
+    flat = math.sqrt(2.0 * MODE_LOSS) / sa
+    t = min(max(da, -R), R)
+    f, g = _log_f_slope(t, R, sa, sb, da, db)
+    if hi <= lo or (t == lo and g <= 0.0) or (t == hi and g >= 0.0) or abs(g) <= flat:
+        return t, f
+    if g > 0.0:  # t = lo: the maximum lies in [t, t + g σ_a²]
+        a, fa, ga = t, f, g
+        b = min(hi, t + g * sa * sa) if math.isfinite(g) else hi
+        fb, gb = _log_f_slope(b, R, sa, sb, da, db)
+        if gb >= 0.0 or abs(gb) <= flat:
+            return b, fb
+    else:
+        b, fb, gb = t, f, g
+        a = max(lo, t + g * sa * sa) if math.isfinite(g) else lo
+        fa, ga = _log_f_slope(a, R, sa, sb, da, db)
+        if ga <= 0.0 or abs(ga) <= flat:
+            return a, fa
     for k in range(200):
         if max(ga, -gb) * (b - a) <= MODE_LOSS:
             break
+        if math.isfinite(ga) and math.isfinite(gb) and math.isfinite(fa) and math.isfinite(fb):
+            x = (fb - fa + ga * a - gb * b) / (ga - gb)  # where the tangents cross
+            if fa + ga * (x - a) - max(fa, fb) <= MODE_LOSS:
+                break
         mid = 0.5 * (a + b)
         if k % 2 == 0 and math.isfinite(ga) and math.isfinite(gb):
             # false position, kept off the ends of the bracket
@@ -183,12 +207,12 @@ def _mode(lo, hi, R, sa, sb, da, db):
         if not (a < mid < b):
             break
         fm, gm = _log_f_slope(mid, R, sa, sb, da, db)
+        if abs(gm) <= flat:
+            return mid, fm
         if gm > 0.0:
             a, fa, ga = mid, fm, gm
-        elif gm < 0.0:
-            b, fb, gb = mid, fm, gm
         else:
-            return mid, fm
+            b, fb, gb = mid, fm, gm
     return (a, fa) if fa >= fb else (b, fb)
 
 
@@ -239,11 +263,30 @@ def bracket(R, da):
 @numba.njit(cache=True, error_model="numpy")
 def window(t_mode, peak, lo, hi, R, sa, sb, da, db):
     """(t_lo, t_hi): outer bounds of where ln f is within ``DROP`` of ``peak`` = ln f(t_mode),
-    on each side of the mode."""
+    on each side of the mode.
+
+    The search on each side starts from an outer bound: f falls at least as fast as φ_a
+    beyond the bracket, and by the curvature bound of :func:`_mode` (the true maximum within
+    ``MODE_LOSS`` of ``peak`` and within √(2 MODE_LOSS) σ_a of ``t_mode``), ln f is below
+    ``peak − DROP`` farther than ``REACH`` σ_a from ``t_mode``. A chord's end within
+    ``END_NEAR`` σ_a of the mode is the window's end as it is (the integrand is even about
+    it, so the rule loses nothing by reaching it) where |d_b| ≤ √(2 DROP) σ_b: then ln D
+    falls by DROP only as h → 0, so that the window would end there anyway. Beyond that,
+    D has a cliff at h = |d_b| before the chord's end, and the window stops short of it."""
     level = peak - DROP
-    reach = (math.sqrt(2.0 * DROP) + 1.0) * sa  # f falls at least as fast as φ_a beyond the bracket
-    t_hi = _window_end(t_mode, min(R, hi + reach), level, R, sa, sb, da, db)
-    t_lo = _window_end(t_mode, max(-R, lo - reach), level, R, sa, sb, da, db)
+    beyond = (math.sqrt(2.0 * DROP) + 1.0) * sa  # f falls at least as fast as φ_a beyond the bracket
+    reach = REACH * sa
+    up = min(R, hi + beyond, t_mode + reach)
+    down = max(-R, lo - beyond, t_mode - reach)
+    smooth_end = abs(db) <= math.sqrt(2.0 * DROP) * sb
+    if up == R and R - t_mode <= END_NEAR * sa and smooth_end:
+        t_hi = R
+    else:
+        t_hi = _window_end(t_mode, up, level, R, sa, sb, da, db)
+    if down == -R and t_mode + R <= END_NEAR * sa and smooth_end:
+        t_lo = -R
+    else:
+        t_lo = _window_end(t_mode, down, level, R, sa, sb, da, db)
     return t_lo, t_hi
 
 
@@ -260,7 +303,8 @@ def probability(R, sa, sb, da, db):
     direct = peak >= DIRECT_FROM
     s_lo, s_hi = math.asin(t_lo / R), math.asin(t_hi / R)
     tolerance = max(TRAPEZOID_RTOL, NOISE * R / sa)
-    value, ok = _trapezoid(s_lo, s_hi, tolerance, R, sa, sb, da, db, peak, offset, direct)
+    value, ok = _trapezoid(s_lo, s_hi, tolerance, R, sa, sb, da, db, peak, offset, direct,
+                           START_INTERVALS, MAX_INTERVALS)
     if ok:
         return math.exp(peak) * value, True
     breaks = np.array([s_lo, math.asin(t_mode / R), s_hi])

@@ -490,3 +490,139 @@ def test_the_gauss_hermite_rules_agree_within_the_integrands_own_rounding_noise(
             if ok:
                 worst = max(worst, (abs(now[0] - t0) + abs(now[1] - t1)) / (tolerance * (abs(t0) + abs(t1))))
     assert agreed_now >= 0.85 * windows and agreed_before <= 0.6 * windows and worst <= 10.0
+
+
+def _chord_cases(rng, n):
+    """The eigenframe (R, σ_a, σ_b, d_a, d_b) of the cases of three batches of ``n`` that the
+    general method integrates along chords: not certified by the ray rule, not in the far
+    field."""
+    from papf.planning import general, rays
+
+    from references import elongated_cases, tracked_cases
+
+    frames = []
+    for mu, cov, radius in (elongated_cases(rng, n), random_cases(rng, n), tracked_cases(rng, n)):
+        _, m, c, r = _prepare(mu, cov, radius)
+        out, certified = np.empty(len(r)), np.empty(len(r), bool)
+        rays.probability(m, c, r, False, out, certified)
+        for i in np.flatnonzero(~certified):
+            f = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1], c[i, 1, 1], r[i])
+            if f[9] * f[9] <= 2.0 * f[3] * f[3] * general.FAR_EXPONENT:
+                frames.append((f[1], f[2], f[3], f[6], f[7]))
+    return np.array(frames)
+
+
+def test_the_chord_rules_mode_and_window_hold_with_the_curvature_bound():
+    """ln f = ln φ_a + ln D(h(t)) has (ln f)'' ≤ −1/σ_a², so one slope g bounds the maximum
+    (at most g²σ_a²/2 higher, within g σ_a²), which the mode search now uses to stop and to
+    take its second point, and the window's search starts REACH σ_a from the mode instead
+    of beyond the bracket (papf.planning.chords, 2026-12-20). On some 8,000 chord cases of
+    another seed: the mode is within MODE_LOSS of the maximum (found by bisecting the
+    slope's sign to rounding); each window end is a chord end or an outer bound (ln f at it
+    below the level), no farther than REACH σ_a from the mode."""
+    import numba
+
+    from papf.planning import chords
+
+    @numba.njit
+    def true_maximum(lo, hi, R, sa, sb, da, db):
+        a, b = lo, hi
+        for _ in range(200):  # the slope decreases: bisect its sign
+            mid = 0.5 * (a + b)
+            if not a < mid < b:
+                break
+            if chords._log_f_slope(mid, R, sa, sb, da, db)[1] > 0.0:
+                a = mid
+            else:
+                b = mid
+        best = -math.inf
+        for t in (lo, a, b, hi):
+            best = max(best, chords._log_f_slope(t, R, sa, sb, da, db)[0])
+        return best
+
+    cases = _chord_cases(np.random.default_rng(1224), 6000)
+    assert len(cases) >= 8000
+    inside = 0
+    for R, sa, sb, da, db in cases:
+        lo, hi = chords.bracket(R, da)
+        t_mode, peak = chords._mode(lo, hi, R, sa, sb, da, db)
+        assert lo <= t_mode <= hi and peak >= true_maximum(lo, hi, R, sa, sb, da, db) - chords.MODE_LOSS
+        t_lo, t_hi = chords.window(t_mode, peak, lo, hi, R, sa, sb, da, db)
+        for end, chord_end in ((t_lo, -R), (t_hi, R)):
+            assert abs(end - t_mode) <= chords.REACH * sa * (1 + 1e-12) or end == chord_end
+            if end != chord_end:
+                assert chords._log_f_slope(end, R, sa, sb, da, db)[0] <= peak - chords.DROP + 1e-9
+                inside += 1
+    assert inside >= 2000
+
+
+@pytest.mark.statistical
+def test_the_chord_rule_agrees_with_the_rule_before_its_curvature_bounds():
+    """The chord rule with the curvature-bounded mode and window and the trapezoid rule from
+    20 intervals against the rule before (tests/previous_chord_rule.py: a bracket search from
+    both ends, windows from beyond the bracket, 8 intervals up): on some 20,000 chord cases
+    of another seed, both certify every case. Where p ≤ 0.99, the value the general method
+    returns (and q = 1 − p from it), p agrees within 1e-11 and q within 1e-10 (the rules'
+    tolerance is 1e-13, or the integrand's noise of R/σ_a ulps); over all cases within
+    2e-12 on 99.9 % of them and within 1e-9 on all. The largest differences, 1e-10 to 2e-10,
+    are tracked-regime cases with p > 0.99 whose chords end at a cliff (as in the next
+    test), where either rule can be off by that much, and where the general method
+    integrates q around the circle instead."""
+    import numba
+
+    from papf.planning import chords
+    from previous_chord_rule import chord_probability
+
+    @numba.njit
+    def both(cases, out):
+        for i in range(cases.shape[0]):
+            R, sa, sb, da, db = cases[i, 0], cases[i, 1], cases[i, 2], cases[i, 3], cases[i, 4]
+            out[i, 0], out[i, 1] = chords.probability(R, sa, sb, da, db)
+            out[i, 2], out[i, 3] = chord_probability(R, sa, sb, da, db)
+
+    cases = _chord_cases(np.random.default_rng(1225), 15_000)
+    assert len(cases) >= 20_000
+    out = np.empty((len(cases), 4))
+    both(cases, out)
+    assert out[:, 1].all() and out[:, 3].all()
+    keep = out[:, 2] >= 1e-300
+    rel = np.abs(out[keep, 0] / out[keep, 2] - 1)
+    assert rel.max() <= 1e-9 and np.quantile(rel, 0.999) <= 2e-12, np.sort(rel)[-5:]
+    returned = keep & (out[:, 2] <= 0.99)
+    assert returned.sum() >= 15_000
+    assert np.max(np.abs(out[returned, 0] / out[returned, 2] - 1)) <= 1e-11
+    assert np.max(np.abs(out[returned, 0] - out[returned, 2]) / (1 - out[returned, 2])) <= 1e-10
+
+
+def test_a_chord_cut_short_by_a_cliff_costs_no_accuracy_where_p_is_above_099():
+    """A tracked belief (σ 0.49 and 0.84 m, R/σ_a = 7,100) whose chords end at a cliff: along
+    the minor axis D(h(t)) falls from 1 to 0 within 0.05 m at t = 3457.0, 5.9 σ_a from the
+    mean, and q = 1.95e-9. No trapezoid rule in s of a few dozen nodes resolves that cliff,
+    and the nested rules can agree before they do: the chord rule's p is 7.5e-11 off here
+    (the rule before, tests/previous_chord_rule.py, 3.1e-10), within the 1e-9 promised but
+    not within its rules' tolerance. It does not reach the caller: with p above 0.99 the
+    general method integrates q around the circle (papf.planning.contour), and p = 1 − q.
+    Both are checked against the 40-digit value; the chord rule's p within 1e-9, the
+    returned q within 1e-9 of q."""
+    from papf.planning import chords
+
+    case = (3462.616415206706, 0.48804797472721295, 0.8419266367985653, 3454.157322335982, 196.34673496287792)
+    mpmath.mp.dps = 40
+    R, sa, sb, da, db = (mpmath.mpf(x) for x in case)
+
+    def outside(t):  # φ_a(t) P(|Y| > h(t)), Y ~ N(d_b, σ_b²)
+        if abs(t) >= R:
+            return mpmath.npdf(t, da, sa)
+        h = mpmath.sqrt((R - t) * (R + t))
+        return mpmath.npdf(t, da, sa) * (mpmath.ncdf((-h - db) / sb) + mpmath.ncdf((db - h) / sb))
+
+    cliff = mpmath.sqrt(R * R - db * db)
+    points = sorted([da - 20 * sa, da - 5 * sa, da, da + 2 * sa, cliff - 0.3, cliff - 0.05, cliff, cliff + 0.05,
+                     cliff + 0.3, R, da + 20 * sa])
+    q_want = mpmath.quad(outside, points, maxdegree=12)
+    p_chord, ok = chords.probability(*case)
+    assert ok and abs(p_chord / float(1 - q_want) - 1) <= 1e-9 and p_chord > 0.99
+    # the same case through the general method, in the frame it was found in (axes x, y)
+    mu, cov = np.array([[case[3], case[4]]]), np.array([[[case[1] ** 2, 0.0], [0.0, case[2] ** 2]]])
+    q = probability_of_all(mu, cov, np.array([case[0]]), True)[0]
+    assert q == pytest.approx(float(q_want), rel=1e-9, abs=0.0)
