@@ -174,6 +174,21 @@ def chord_rule_stages(label, mu, cov, radius):
         return total
 
     @numba.njit
+    def uncertified(R, sa, sb, da, db):
+        """How many cases the nested trapezoid rule does not certify (the adaptive rule then)."""
+        count = 0
+        for i in range(R.shape[0]):
+            lo, hi = chords.bracket(R[i], da[i])
+            t_mode, peak = chords._mode(lo, hi, R[i], sa[i], sb[i], da[i], db[i])
+            if peak + chords.MODE_LOSS + np.log(2.0 * R[i]) < -746.0:  # p rounds to 0: no integral
+                continue
+            t_lo, t_hi = chords.window(t_mode, peak, lo, hi, R[i], sa[i], sb[i], da[i], db[i])
+            ok = chords.window_rule(t_lo, t_hi, peak, R[i], sa[i], sb[i], da[i], db[i], chords.START_INTERVALS,
+                                    chords.MAX_INTERVALS)[1]
+            count += not ok
+        return count
+
+    @numba.njit
     def values(R, sa, sb, da, db, out, before):
         for i in range(R.shape[0]):
             if before:
@@ -187,7 +202,7 @@ def chord_rule_stages(label, mu, cov, radius):
         per_case[upto] = best_of(lambda: stages(*args, upto), repeat=3) / len(args[0]) * 1e6
     print(f"{label:<34s} {len(args[0]):12,d} cases take the chord rule: {per_case[3]:.2f} us a case, of which the "
           f"mode {per_case[1]:.2f}, the window's ends {per_case[2] - per_case[1]:.2f} and the integral "
-          f"{per_case[3] - per_case[2]:.2f}")
+          f"{per_case[3] - per_case[2]:.2f}; {uncertified(*args):,d} of them by the adaptive rule")
     # beside the rule before its curvature bounds (tests/previous_chord_rule.py), in turn
     now, before = np.empty(len(args[0])), np.empty(len(args[0]))
     seconds = {True: [], False: []}

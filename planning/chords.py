@@ -165,6 +165,16 @@ def _log_f_slope(t, R, sa, sb, da, db):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def bracket_step(k, a, b, ga, gb):
+    """The next point of a search for the zero of a decreasing slope bracketed by [a, b]
+    (slopes ga > 0 > gb): false position, kept off the bracket's ends, on even steps k and
+    where both slopes are finite; bisection otherwise."""
+    if k % 2 == 0 and math.isfinite(ga) and math.isfinite(gb):
+        return min(max(a + (b - a) * ga / (ga - gb), a + 0.01 * (b - a)), b - 0.01 * (b - a))
+    return 0.5 * (a + b)
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _mode(lo, hi, R, sa, sb, da, db):
     """(t, ln f(t)) near the maximum of the log-concave ln f over [lo, hi]: within
     ``MODE_LOSS`` of it in ln f.
@@ -200,10 +210,7 @@ def _mode(lo, hi, R, sa, sb, da, db):
             x = (fb - fa + ga * a - gb * b) / (ga - gb)  # where the tangents cross
             if fa + ga * (x - a) - max(fa, fb) <= MODE_LOSS:
                 break
-        mid = 0.5 * (a + b)
-        if k % 2 == 0 and math.isfinite(ga) and math.isfinite(gb):
-            # false position, kept off the ends of the bracket
-            mid = min(max(a + (b - a) * ga / (ga - gb), a + 0.01 * (b - a)), b - 0.01 * (b - a))
+        mid = bracket_step(k, a, b, ga, gb)
         if not (a < mid < b):
             break
         fm, gm = _log_f_slope(mid, R, sa, sb, da, db)
@@ -291,6 +298,16 @@ def window(t_mode, peak, lo, hi, R, sa, sb, da, db):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def window_rule(t_lo, t_hi, peak, R, sa, sb, da, db, start, limit):
+    """(∫ f/f(mode) over the window [t_lo, t_hi], certified) by the nested trapezoid rule in
+    s from ``start`` to ``limit`` intervals; ``peak`` = ln f(mode)."""
+    offset = peak + math.log(sa) + LOG_SQRT_2PI
+    s_lo, s_hi = math.asin(t_lo / R), math.asin(t_hi / R)
+    tolerance = max(TRAPEZOID_RTOL, NOISE * R / sa)
+    return _trapezoid(s_lo, s_hi, tolerance, R, sa, sb, da, db, peak, offset, peak >= DIRECT_FROM, start, limit)
+
+
+@numba.njit(cache=True, error_model="numpy")
 def probability(R, sa, sb, da, db):
     """(p, converged) in the eigenframe: minor/major standard deviations sa ≤ sb and the
     offsets da, db of the mean along them (lengths of order 1)."""
@@ -299,15 +316,17 @@ def probability(R, sa, sb, da, db):
     if peak + MODE_LOSS + math.log(2.0 * R) < -746.0:  # p ≤ 2R max f is below the smallest double
         return 0.0, True
     t_lo, t_hi = window(t_mode, peak, lo, hi, R, sa, sb, da, db)
-    offset = peak + math.log(sa) + LOG_SQRT_2PI
-    direct = peak >= DIRECT_FROM
-    s_lo, s_hi = math.asin(t_lo / R), math.asin(t_hi / R)
-    tolerance = max(TRAPEZOID_RTOL, NOISE * R / sa)
-    value, ok = _trapezoid(s_lo, s_hi, tolerance, R, sa, sb, da, db, peak, offset, direct,
-                           START_INTERVALS, MAX_INTERVALS)
+    value, ok = window_rule(t_lo, t_hi, peak, R, sa, sb, da, db, START_INTERVALS, MAX_INTERVALS)
     if ok:
         return math.exp(peak) * value, True
-    breaks = np.array([s_lo, math.asin(t_mode / R), s_hi])
+    return adaptive_on_window(t_mode, t_lo, t_hi, peak, R, sa, sb, da, db)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def adaptive_on_window(t_mode, t_lo, t_hi, peak, R, sa, sb, da, db):
+    """(p, converged) by adaptive Gauss–Kronrod on the window, split at the mode: where the
+    trapezoid rule does not certify."""
+    breaks = np.array([math.asin(t_lo / R), math.asin(t_mode / R), math.asin(t_hi / R)])
     params = np.array([R, sa, sb, da, db, peak])
     value, _, _, error = adaptive(CHORD, params, breaks, 3, RTOL, 0.0)
     return math.exp(peak) * value, error <= ACCEPT

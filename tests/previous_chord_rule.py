@@ -1,12 +1,12 @@
 """The chord rule of eq. (12) (papf.planning.chords) as it was before 2026-12-20 07:40: the mode
 found from the bracket's two ends by false position and bisection alone, each window end
 searched from the bound beyond the bracket (a chord's end by bisection towards it), and
-the trapezoid rule started from 8 intervals and halved up to 512 (``chords._trapezoid``
-with those). Kept as the peer that
-``benchmarks/collision_probability.py`` measures today's rule beside and that
-``tests/test_collision_accuracy.py`` checks it against; the integrand, its slope and the
-Newton steps of a window's end are today's (``chords._integrand``, ``chords._log_f_slope``,
-``chords._window_end``), unchanged by that work.
+the trapezoid rule started from 8 intervals and halved up to 512 (``chords.window_rule``
+with those). Kept as the peer that ``benchmarks/collision_probability.py`` measures
+today's rule beside and that ``tests/test_collision_accuracy.py`` checks it against; the
+integrand, its slope, the Newton steps of a window's end and the adaptive fallback are
+today's (``chords._integrand``, ``chords._log_f_slope``, ``chords._window_end``,
+``chords.adaptive_on_window``), unchanged by that work.
 """
 
 from __future__ import annotations
@@ -14,10 +14,8 @@ from __future__ import annotations
 import math
 
 import numba
-import numpy as np
 
 from papf.planning import chords
-from papf.planning.quadrature import adaptive
 
 START_INTERVALS_BEFORE = 8
 MAX_INTERVALS_BEFORE = 512
@@ -42,10 +40,7 @@ def _mode_before(lo, hi, R, sa, sb, da, db):
     for k in range(200):
         if max(ga, -gb) * (b - a) <= chords.MODE_LOSS:
             break
-        mid = 0.5 * (a + b)
-        if k % 2 == 0 and math.isfinite(ga) and math.isfinite(gb):
-            # false position, kept off the ends of the bracket
-            mid = min(max(a + (b - a) * ga / (ga - gb), a + 0.01 * (b - a)), b - 0.01 * (b - a))
+        mid = chords.bracket_step(k, a, b, ga, gb)
         if not (a < mid < b):
             break
         fm, gm = chords._log_f_slope(mid, R, sa, sb, da, db)
@@ -78,15 +73,7 @@ def chord_probability(R, sa, sb, da, db):
     if peak + chords.MODE_LOSS + math.log(2.0 * R) < -746.0:  # p ≤ 2R max f is below the smallest double
         return 0.0, True
     t_lo, t_hi = _window_before(t_mode, peak, lo, hi, R, sa, sb, da, db)
-    offset = peak + math.log(sa) + chords.LOG_SQRT_2PI
-    direct = peak >= chords.DIRECT_FROM
-    s_lo, s_hi = math.asin(t_lo / R), math.asin(t_hi / R)
-    tolerance = max(chords.TRAPEZOID_RTOL, chords.NOISE * R / sa)
-    value, ok = chords._trapezoid(s_lo, s_hi, tolerance, R, sa, sb, da, db, peak, offset, direct,
-                                   START_INTERVALS_BEFORE, MAX_INTERVALS_BEFORE)
+    value, ok = chords.window_rule(t_lo, t_hi, peak, R, sa, sb, da, db, START_INTERVALS_BEFORE, MAX_INTERVALS_BEFORE)
     if ok:
         return math.exp(peak) * value, True
-    breaks = np.array([s_lo, math.asin(t_mode / R), s_hi])
-    params = np.array([R, sa, sb, da, db, peak])
-    value, _, _, error = adaptive(chords.CHORD, params, breaks, 3, chords.RTOL, 0.0)
-    return math.exp(peak) * value, error <= chords.ACCEPT
+    return chords.adaptive_on_window(t_mode, t_lo, t_hi, peak, R, sa, sb, da, db)
