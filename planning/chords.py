@@ -39,7 +39,9 @@ from papf.planning.quadrature import adaptive
 # below e^{−DROP}/(1 − e^{−DROP}) ≈ 1.3e-14 of the total.
 DROP = 32.0
 # The window is integrated by the trapezoid rule in s, from ``START_INTERVALS`` intervals,
-# halved up to ``MAX_INTERVALS``: accepted when the extrapolated error is below
+# halved up to ``MAX_INTERVALS`` (a window of ±8 effective standard deviations is certified
+# at 40 intervals; from 8 it took 64, the 16-interval rule's error 2e^{−2π²} being just
+# above ``SANITY``): accepted when the extrapolated error is below
 # ``TRAPEZOID_RTOL`` (or the integrand's rounding noise, about R/σ_a ulps at each node)
 # and the last difference below ``SANITY``; otherwise the adaptive rule decides. The
 # tolerance is far below the 1e-9 promised, because q = 1 − p is taken from p up to
@@ -226,7 +228,7 @@ def _mode(lo, hi, R, sa, sb, da, db):
 @numba.njit(cache=True, error_model="numpy")
 def _window_end(mode, start, level, R, sa, sb, da, db):
     """The window's end on the side of ``start``: ``start`` itself if ln f(start) ≥ level
-    (the bound of the reach beyond the bracket holds there), else a point between the mode
+    (``start`` is an outer bound by :func:`window`'s bounds), else a point between the mode
     (ln f ≥ level) and ``start`` beyond which ln f < level, within ``CROSSING_RTOL`` of
     its distance from the mode (an outer bound is enough).
 
