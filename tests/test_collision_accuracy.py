@@ -142,12 +142,16 @@ def test_monte_carlo_within_four_standard_errors(mu, cov, radius):
 
 
 @pytest.mark.statistical
-def test_fast_path_and_chord_method_agree_on_a_large_sample():
+@pytest.mark.parametrize("cases", ["domain", "elongated"])
+def test_fast_path_and_chord_method_agree_on_a_large_sample(cases):
     # two independent formulations (rays from the mean; the general method: chords along the
     # minor axis, and the contour for q near 1) over
-    # 2e5 cases of the whole domain; every case the fast path certifies must agree
-    rng = np.random.default_rng(11)
-    _, mu, cov, radius = _prepare(*random_cases(rng, 200_000))
+    # 2e5 cases of the whole domain, and 2e5 of the speed issue's elongated set (condition
+    # numbers to 1e3, the ray rule's up to 50); every case the fast path certifies must agree
+    from references import elongated_cases
+
+    rng = np.random.default_rng(11 if cases == "domain" else 12)
+    _, mu, cov, radius = _prepare(*(random_cases if cases == "domain" else elongated_cases)(rng, 200_000))
     for complement in (False, True):
         fast = collision_probability(mu, cov, radius, complement=complement)
         chord = probability_of_all(mu, cov, radius, complement)
