@@ -24,6 +24,7 @@ from papf.planning.planners import ProbabilisticAPF  # noqa: E402
 from papf.planning.registry import make_planner  # noqa: E402
 from previous_chords import previous_collision_probability  # noqa: E402
 from references import (  # noqa: E402
+    chord_cases,
     elongated_cases,
     numpy_papf,
     plain_chord_probability,
@@ -146,17 +147,9 @@ def chord_rule_stages(label, mu, cov, radius):
     import numba
     import previous_chord_rule
 
-    from papf.planning import chords, general, rays
-    from papf.planning.collision import _prepare
+    from papf.planning import chords
 
-    _, m, c, r = _prepare(mu, cov, radius)
-    out, certified = np.empty(len(r)), np.empty(len(r), bool)
-    rays.probability(m, c, r, False, out, certified)
-    frames = np.array([general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1], c[i, 1, 1], r[i])
-                       for i in np.flatnonzero(~certified)])
-    R, sa, sb, da, db, edge = (frames[:, k] for k in (1, 2, 3, 6, 7, 9))
-    keep = edge * edge <= 2.0 * sb * sb * general.FAR_EXPONENT
-    args = tuple(np.ascontiguousarray(a[keep]) for a in (R, sa, sb, da, db))
+    args = chord_cases(mu, cov, radius)
 
     @numba.njit
     def stages(R, sa, sb, da, db, upto):
@@ -178,14 +171,7 @@ def chord_rule_stages(label, mu, cov, radius):
         """How many cases the nested trapezoid rule does not certify (the adaptive rule then)."""
         count = 0
         for i in range(R.shape[0]):
-            lo, hi = chords.bracket(R[i], da[i])
-            t_mode, peak = chords._mode(lo, hi, R[i], sa[i], sb[i], da[i], db[i])
-            if peak + chords.MODE_LOSS + np.log(2.0 * R[i]) < -746.0:  # p rounds to 0: no integral
-                continue
-            t_lo, t_hi = chords.window(t_mode, peak, lo, hi, R[i], sa[i], sb[i], da[i], db[i])
-            ok = chords.window_rule(t_lo, t_hi, peak, R[i], sa[i], sb[i], da[i], db[i], chords.START_INTERVALS,
-                                    chords.MAX_INTERVALS)[1]
-            count += not ok
+            count += not chords.by_trapezoid(R[i], sa[i], sb[i], da[i], db[i])[1]
         return count
 
     @numba.njit
@@ -268,14 +254,14 @@ def general_beside_previous(label, mu, cov, radius):
 
 
 def _q_only(m, c, r):
-    """Which cases the general method takes to q at once (papf.planning.general.probability_case's test)."""
+    """Which cases the general method takes to q at once (papf.planning.general.q_only)."""
     from papf.planning import general
 
     shortcut = np.zeros(len(r), bool)
     for i in range(len(r)):
         _, R, sa, sb, _, _, da, db, _, edge = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1],
                                                                     c[i, 1, 1], r[i])
-        shortcut[i] = edge < 0.0 and general.complement_bound(R, sa, sb, da, db, edge) <= general.SURELY_INSIDE_Q
+        shortcut[i] = general.q_only(R, sa, sb, da, db, edge)
     return shortcut
 
 

@@ -310,17 +310,25 @@ def window_rule(t_lo, t_hi, peak, R, sa, sb, da, db, start, limit):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def probability(R, sa, sb, da, db):
-    """(p, converged) in the eigenframe: minor/major standard deviations sa ≤ sb and the
-    offsets da, db of the mean along them (lengths of order 1)."""
+def by_trapezoid(R, sa, sb, da, db):
+    """(p, certified, t_mode, t_lo, t_hi, ln f(mode)) by the nested trapezoid rule on the
+    window; p is exactly 0, certified, where even 2R max f underflows."""
     lo, hi = bracket(R, da)
     t_mode, peak = _mode(lo, hi, R, sa, sb, da, db)
     if peak + MODE_LOSS + math.log(2.0 * R) < -746.0:  # p ≤ 2R max f is below the smallest double
-        return 0.0, True
+        return 0.0, True, t_mode, t_mode, t_mode, peak
     t_lo, t_hi = window(t_mode, peak, lo, hi, R, sa, sb, da, db)
     value, ok = window_rule(t_lo, t_hi, peak, R, sa, sb, da, db, START_INTERVALS, MAX_INTERVALS)
+    return math.exp(peak) * value, ok, t_mode, t_lo, t_hi, peak
+
+
+@numba.njit(cache=True, error_model="numpy")
+def probability(R, sa, sb, da, db):
+    """(p, converged) in the eigenframe: minor/major standard deviations sa ≤ sb and the
+    offsets da, db of the mean along them (lengths of order 1)."""
+    p, ok, t_mode, t_lo, t_hi, peak = by_trapezoid(R, sa, sb, da, db)
     if ok:
-        return math.exp(peak) * value, True
+        return p, True
     return adaptive_on_window(t_mode, t_lo, t_hi, peak, R, sa, sb, da, db)
 
 

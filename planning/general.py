@@ -104,6 +104,13 @@ def complement_bound(R, sa, sb, da, db, edge):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def q_only(R, sa, sb, da, db, edge):
+    """Whether only q is needed: the mean inside the disk and :func:`complement_bound`
+    below ``SURELY_INSIDE_Q``, so that p > ``COMPLEMENT_FROM`` whatever the chord rule says."""
+    return edge < 0.0 and complement_bound(R, sa, sb, da, db, edge) <= SURELY_INSIDE_Q
+
+
+@numba.njit(cache=True, error_model="numpy")
 def probability_case(mx, my, sxx, sxy, syy, R):
     """(p, q, status) of one validated case."""
     k, R, sa, sb, uax, uay, da, db, gap, edge = _scaled_frame(mx, my, sxx, sxy, syy, R)
@@ -115,7 +122,7 @@ def probability_case(mx, my, sxx, sxy, syy, R):
     if small:
         p = math.exp(_log_base(R, sa, sb, da, db)) * (1.0 + RR * (g2 - trace) / 8.0)
         return p, 1.0 - p, OK
-    surely_inside = edge < 0.0 and complement_bound(R, sa, sb, da, db, edge) <= SURELY_INSIDE_Q  # only q is needed
+    surely_inside = q_only(R, sa, sb, da, db, edge)
     if not surely_inside:
         p, ok = chords.probability(R, sa, sb, da, db)
     if surely_inside or p > COMPLEMENT_FROM:

@@ -124,6 +124,23 @@ def rotated_covariances(sa, sb, angle):
     return cov
 
 
+def chord_cases(mu, cov, radius):
+    """The eigenframe (R, σ_a, σ_b, d_a, d_b), each an array, of the cases of a batch that
+    the general method integrates along chords: not certified by the ray rule, not in the
+    far field."""
+    from papf.planning import general, rays
+    from papf.planning.collision import _prepare
+
+    _, m, c, r = _prepare(mu, cov, radius)
+    out, certified = np.empty(len(r)), np.empty(len(r), bool)
+    rays.probability(m, c, r, False, out, certified)
+    frames = np.array([general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1], c[i, 1, 1], r[i])
+                       for i in np.flatnonzero(~certified)]).reshape(-1, 10)
+    R, sa, sb, da, db, edge = (frames[:, k] for k in (1, 2, 3, 6, 7, 9))
+    keep = edge * edge <= 2.0 * sb * sb * general.FAR_EXPONENT
+    return tuple(np.ascontiguousarray(a[keep]) for a in (R, sa, sb, da, db))
+
+
 def random_cases(rng: np.random.Generator, n: int, *, max_condition=1e4, radius_range=(0.01, 100.0)):
     """Cases spread over the accuracy domain: condition numbers log-uniform up to
     ``max_condition``, radius log-uniform in ``radius_range`` times σ_minor or σ_major,

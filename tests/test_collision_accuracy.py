@@ -497,23 +497,12 @@ def test_the_gauss_hermite_rules_agree_within_the_integrands_own_rounding_noise(
 
 
 def _chord_cases(rng, n):
-    """The eigenframe (R, σ_a, σ_b, d_a, d_b) of the cases of three batches of ``n`` that the
-    general method integrates along chords: not certified by the ray rule, not in the far
-    field."""
-    from papf.planning import general, rays
+    """The eigenframe (R, σ_a, σ_b, d_a, d_b), a row each, of the chord cases of three
+    batches of ``n`` (references.chord_cases): elongated, accuracy domain, tracked."""
+    from references import chord_cases, elongated_cases, tracked_cases
 
-    from references import elongated_cases, tracked_cases
-
-    frames = []
-    for mu, cov, radius in (elongated_cases(rng, n), random_cases(rng, n), tracked_cases(rng, n)):
-        _, m, c, r = _prepare(mu, cov, radius)
-        out, certified = np.empty(len(r)), np.empty(len(r), bool)
-        rays.probability(m, c, r, False, out, certified)
-        for i in np.flatnonzero(~certified):
-            f = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1], c[i, 1, 1], r[i])
-            if f[9] * f[9] <= 2.0 * f[3] * f[3] * general.FAR_EXPONENT:
-                frames.append((f[1], f[2], f[3], f[6], f[7]))
-    return np.array(frames)
+    batches = (elongated_cases(rng, n), random_cases(rng, n), tracked_cases(rng, n))
+    return np.concatenate([np.column_stack(chord_cases(*b)) for b in batches])
 
 
 def test_the_chord_rules_mode_and_window_hold_with_the_curvature_bound():
