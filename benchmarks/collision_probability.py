@@ -265,18 +265,12 @@ def _q_only(m, c, r):
     return shortcut
 
 
-def contour_beside_previous(label, mu, cov, radius):
-    """Around the circle, on the cases of a batch that reach it: q where the general method
-    takes it (the ray rule does not certify p, the mean is inside the disk, p > 0.99) and ∇p
-    where the ray rule does not certify the gradient (less the far field and the small disk);
-    today's code beside the code before 2026-12-20 (tests/previous_contour.py BEFORE: every
-    window integrated, no check that the result rounds to 0, the Gauss–Hermite rules held
-    to 10⁻¹³), in turn, best of 3 each; the mean and the slowest case (each timed alone) of
-    both. The values are asserted to agree within 10⁻¹⁰ relative (∇p: where the mean is not
-    at the centre, where it is 0 by symmetry and both are rounding noise), and where the code
-    before did not converge, to be 0 (they round to 0)."""
+def _circle_rows(mu, cov, radius):
+    """(m, c, r, q_rows, g_rows): a batch flattened, and the cases of it that reach the
+    circle: for q where the general method takes it (the ray rule does not certify p, the
+    mean is inside the disk, p > 0.99), for ∇p where the ray rule does not certify the
+    gradient (less the far field and the small disk)."""
     from papf.planning import general, rays
-    from previous_contour import BEFORE, TODAY, complement_of_all, gradient_of_all
 
     _, m, c, r = _prepare(mu, cov, radius)
     out, certified = np.empty(len(r)), np.empty(len(r), bool)
@@ -294,6 +288,22 @@ def contour_beside_previous(label, mu, cov, radius):
     inverse_mu = np.linalg.solve(c, m[..., None])[..., 0]
     small = r**2 * ((inverse_mu**2).sum(axis=1) + 1.0 / lam[:, 0] + 1.0 / lam[:, 1]) <= general.SMALL_DISK
     g_rows = np.flatnonzero(~grad_certified & ~far & ~small)
+    return m, c, r, q_rows, g_rows
+
+
+def contour_beside_previous(label, mu, cov, radius):
+    """Around the circle, on the cases of a batch that reach it: q where the general method
+    takes it (the ray rule does not certify p, the mean is inside the disk, p > 0.99) and ∇p
+    where the ray rule does not certify the gradient (less the far field and the small disk);
+    today's code beside the code before 2026-12-20 (tests/previous_contour.py BEFORE: every
+    window integrated, no check that the result rounds to 0, the Gauss–Hermite rules held
+    to 10⁻¹³), in turn, best of 3 each; the mean and the slowest case (each timed alone) of
+    both. The values are asserted to agree within 10⁻¹⁰ relative (∇p: where the mean is not
+    at the centre, where it is 0 by symmetry and both are rounding noise), and where the code
+    before did not converge, to be 0 (they round to 0)."""
+    from previous_contour import BEFORE, TODAY, complement_of_all, gradient_of_all
+
+    m, c, r, q_rows, g_rows = _circle_rows(mu, cov, radius)
     for what, rows, kernel in (("q", q_rows, complement_of_all), ("gradient", g_rows, gradient_of_all)):
         args = (m[rows], c[rows], r[rows])
         now, before = kernel(*args, TODAY), kernel(*args, BEFORE)
@@ -318,6 +328,28 @@ def contour_beside_previous(label, mu, cov, radius):
               f"before {t_before:.2f} us ({t_before / t_now:.2f}x; values within {worst:.1e}, and "
               f"{(~converged).sum()} that did not converge before now 0); slowest case {slowest[TODAY]:.1f} us, "
               f"before {slowest[BEFORE]:.1f} us")
+
+
+def circle_setup_beside_previous(label, mu, cov, radius):
+    """The circle's setup (its points, then its windows at the gradient's level) on the
+    cases whose ∇p goes around the circle, today's contour.circle_points and circle_runs
+    beside the code before 2026-12-24 (tests/previous_contour.py, circle_points_before and
+    circle_runs_before), in turn, best of 3; the same fingerprints asserted (the test
+    compares them bit by bit), and the gradient's whole time on the same cases."""
+    from previous_contour import TODAY, circle_setup_of_all, gradient_of_all
+
+    m, c, r, _, rows = _circle_rows(mu, cov, radius)
+    args = (m[rows], c[rows], r[rows])
+    assert np.array_equal(circle_setup_of_all(*args, False, False), circle_setup_of_all(*args, False, True))
+    times = {False: [], True: []}
+    for _ in range(3):
+        for before in (False, True):
+            times[before].append(best_of(lambda: circle_setup_of_all(*args, False, before), repeat=1))
+    t_now, t_before = (min(times[k]) / max(len(rows), 1) * 1e6 for k in (False, True))
+    t_gradient = best_of(lambda: gradient_of_all(*args, TODAY), repeat=3) / max(len(rows), 1) * 1e6
+    print(f"{label + ', circle setup':<34s} {len(rows):12,d} cases: {t_now:.2f} us a case, the code before "
+          f"{t_before:.2f} us ({t_before / t_now:.2f}x; the same points and windows); the gradient around the "
+          f"circle {t_gradient:.2f} us a case in all")
 
 
 def three_obstacle_calls(label, mu, cov, radius, calls=2000):
@@ -372,6 +404,8 @@ def main(seed: int = 2026):
     general_beside_previous("risk-sampling's rollouts, EKF", *risk_sampling_rollout_cases())
     contour_beside_previous("elongated", *(a[:20_000] for a in elongated))
     contour_beside_previous("accuracy domain", *(a[:20_000] for a in domain))
+    circle_setup_beside_previous("elongated", *(a[:20_000] for a in elongated))
+    circle_setup_beside_previous("accuracy domain", *(a[:20_000] for a in domain))
     for label, batch in (("elongated", elongated), ("accuracy domain", domain)):
         print(f"{'slowest single case: ' + label:<34s} {slowest_case(*batch, sample=20_000) * 1e6:12.1f} us "
               f"(of 20,000 cases, each a call of its own, best of 3)")
@@ -380,6 +414,7 @@ def main(seed: int = 2026):
     tracked = tracked_cases(rng, 20_000)
     general_beside_previous("tracked regime, the general method", *tracked)
     contour_beside_previous("tracked regime", *tracked)
+    circle_setup_beside_previous("tracked regime", *tracked)
     before = peak_memory_mib(lambda: None)
     rate = len(tracked[2]) / best_of(lambda: collision_probability(*tracked), repeat=3)
     after = peak_memory_mib(lambda: collision_probability(*tracked))

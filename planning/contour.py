@@ -298,36 +298,51 @@ def _underflows(which, R, sa, sb, da, db, fmin):
 def circle_points(R, sa, sb, da, db, gap, bisection_only):
     """(pts, values): the critical points of F and the axis points, in order along the
     circle from its largest F round to that point again, and F at each; F is monotone
-    between consecutive points. (``bisection_only``: :data:`NEWTON_STEPS`.)"""
+    between consecutive points. (``bisection_only``: :data:`NEWTON_STEPS`.)
+
+    At most ten points, so they are sorted in place, and F is evaluated once at each
+    point before the turn of the circle; the points after it are moved by 2π and F is
+    evaluated there again, as the stretches are integrated in those angles."""
     angles = np.empty(16)
     n = critical_angles(R, da, db, gap, angles, bisection_only)
     for j in range(n):
         angles[j] = angles[j] % _TWO_PI
-    pts = np.sort(angles[:n])
+    for j in range(1, n):  # insertion sort
+        x = angles[j]
+        i = j - 1
+        while i >= 0 and angles[i] > x:
+            angles[i + 1] = angles[i]
+            i -= 1
+        angles[i + 1] = x
     # start the circle at its largest F, so that no window is cut at θ = 0: a window cut
     # there has ends where the density has not fallen (not the trapezoid rule's premise),
     # and the adaptive rule was seen to misjudge such a pair of pieces (2e-8 relative)
-    first, largest = 0, mahalanobis(pts[0], R, sa, sb, da, db)
-    for j in range(1, n):
-        f = mahalanobis(pts[j], R, sa, sb, da, db)
-        if f > largest:
-            first, largest = j, f
-    pts = np.concatenate((pts[first:], pts[:first] + _TWO_PI))
-    pts = np.append(pts, pts[0] + _TWO_PI)
-    values = np.empty(pts.shape[0])
-    for j in range(pts.shape[0]):
-        values[j] = mahalanobis(pts[j], R, sa, sb, da, db)
+    f = np.empty(n)
+    first = 0
+    for j in range(n):
+        f[j] = mahalanobis(angles[j], R, sa, sb, da, db)
+        if f[j] > f[first]:
+            first = j
+    pts, values = np.empty(n + 1), np.empty(n + 1)
+    for j in range(n):
+        if first + j < n:
+            pts[j], values[j] = angles[first + j], f[first + j]
+        else:
+            pts[j] = angles[first + j - n] + _TWO_PI
+            values[j] = mahalanobis(pts[j], R, sa, sb, da, db)
+    pts[n] = pts[0] + _TWO_PI
+    values[n] = mahalanobis(pts[n], R, sa, sb, da, db)
     return pts, values
 
 
 @numba.njit(cache=True, error_model="numpy")
-def stretch_piece(x0, x1, f0, f1, level, graded, R, sa, sb, da, db, bisection_only):
-    """(piece, k, f_low): the part of the monotone stretch [x0, x1] where F ≤ ``level``, as
-    k break points in ascending order (with ``graded``, also where the density has fallen
-    by e^-1, e^-4, e^-16, e^-64 from the stretch's low end), and F at that low end."""
+def stretch_points(piece, x0, x1, f0, f1, level, graded, R, sa, sb, da, db, bisection_only):
+    """(k, f_low): the part of the monotone stretch [x0, x1] where F ≤ ``level``, as k
+    break points in ascending order written into ``piece`` (6 long; with ``graded``, also
+    where the density has fallen by e^-1, e^-4, e^-16, e^-64 from the stretch's low end),
+    and F at that low end."""
     low, high, f_low = (x0, x1, f0) if f0 <= f1 else (x1, x0, f1)
     end = high if max(f0, f1) <= level else _level_point(low, high, level, R, sa, sb, da, db, bisection_only)
-    piece = np.empty(6)
     piece[0] = low
     k = 1
     for step in (2.0, 8.0, 32.0, 128.0):
@@ -339,7 +354,16 @@ def stretch_piece(x0, x1, f0, f1, level, graded, R, sa, sb, da, db, bisection_on
     piece[k] = end
     k += 1
     if f0 > f1:  # ascending order along θ
-        piece[:k] = piece[:k][::-1].copy()
+        for i in range(k // 2):
+            piece[i], piece[k - 1 - i] = piece[k - 1 - i], piece[i]
+    return k, f_low
+
+
+@numba.njit(cache=True, error_model="numpy")
+def stretch_piece(x0, x1, f0, f1, level, graded, R, sa, sb, da, db, bisection_only):
+    """(piece, k, f_low) of :func:`stretch_points`, in an array of its own."""
+    piece = np.empty(6)
+    k, f_low = stretch_points(piece, x0, x1, f0, f1, level, graded, R, sa, sb, da, db, bisection_only)
     return piece, k, f_low
 
 
@@ -352,6 +376,7 @@ def circle_runs(pts, values, level, graded, R, sa, sb, da, db):
     offsets = np.empty(pts.shape[0], dtype=np.int64)
     counts = np.empty(pts.shape[0], dtype=np.int64)
     lows = np.empty(pts.shape[0])
+    piece = np.empty(6)
     runs = 0
     begin = used = 0  # the current run is breaks[begin:used]
     low_f = math.inf
@@ -365,7 +390,7 @@ def circle_runs(pts, values, level, graded, R, sa, sb, da, db):
             closes = f0 > level and f1 > level  # and so does a gap
         contiguous = False
         if not closes:
-            piece, k, f_low = stretch_piece(x0, x1, f0, f1, level, graded, R, sa, sb, da, db, False)
+            k, f_low = stretch_points(piece, x0, x1, f0, f1, level, graded, R, sa, sb, da, db, False)
             contiguous = used > begin and breaks[used - 1] == piece[0]
         if not contiguous:  # the run so far ends here (a lone point is dropped)
             if used - begin > 1:

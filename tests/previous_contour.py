@@ -155,3 +155,114 @@ def gradient_of_all(mu, cov, radius, version):
         out[i, 0] = ga if ok else math.nan
         out[i, 1] = gb if ok else math.nan
     return out
+
+
+# The circle's setup as it was before 2026-12-24: its points sorted by np.sort and F
+# evaluated twice at each, its stretches' break points each in an array of its own. Kept
+# as the peer of today's contour.circle_points and contour.circle_runs, which give the
+# same points, values and runs to the bit (tests/test_collision_accuracy.py) in less time
+# (benchmarks/collision_probability.py).
+
+
+@numba.njit(cache=True, error_model="numpy")
+def circle_points_before(R, sa, sb, da, db, gap):
+    angles = np.empty(16)
+    n = contour.critical_angles(R, da, db, gap, angles, False)
+    for j in range(n):
+        angles[j] = angles[j] % TWO_PI
+    pts = np.sort(angles[:n])
+    first, largest = 0, contour.mahalanobis(pts[0], R, sa, sb, da, db)
+    for j in range(1, n):
+        f = contour.mahalanobis(pts[j], R, sa, sb, da, db)
+        if f > largest:
+            first, largest = j, f
+    pts = np.concatenate((pts[first:], pts[:first] + TWO_PI))
+    pts = np.append(pts, pts[0] + TWO_PI)
+    values = np.empty(pts.shape[0])
+    for j in range(pts.shape[0]):
+        values[j] = contour.mahalanobis(pts[j], R, sa, sb, da, db)
+    return pts, values
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _stretch_piece_before(x0, x1, f0, f1, level, graded, R, sa, sb, da, db):
+    low, high, f_low = (x0, x1, f0) if f0 <= f1 else (x1, x0, f1)
+    end = high if max(f0, f1) <= level else contour._level_point(low, high, level, R, sa, sb, da, db, False)
+    piece = np.empty(6)
+    piece[0] = low
+    k = 1
+    for step in (2.0, 8.0, 32.0, 128.0):
+        target = f_low + step
+        if not graded or target >= min(level, max(f0, f1)):
+            break
+        piece[k] = contour._level_point(low, high, target, R, sa, sb, da, db, False)
+        k += 1
+    piece[k] = end
+    k += 1
+    if f0 > f1:
+        piece[:k] = piece[:k][::-1].copy()
+    return piece, k, f_low
+
+
+@numba.njit(cache=True, error_model="numpy")
+def circle_runs_before(pts, values, level, graded, R, sa, sb, da, db):
+    breaks = np.empty(8 * pts.shape[0] + 2)
+    offsets = np.empty(pts.shape[0], dtype=np.int64)
+    counts = np.empty(pts.shape[0], dtype=np.int64)
+    lows = np.empty(pts.shape[0])
+    runs = 0
+    begin = used = 0
+    low_f = math.inf
+    for j in range(pts.shape[0]):
+        closes = j == pts.shape[0] - 1
+        if not closes:
+            x0, x1 = pts[j], pts[j + 1]
+            f0, f1 = values[j], values[j + 1]
+            if x1 <= x0:
+                continue
+            closes = f0 > level and f1 > level
+        contiguous = False
+        if not closes:
+            piece, k, f_low = _stretch_piece_before(x0, x1, f0, f1, level, graded, R, sa, sb, da, db)
+            contiguous = used > begin and breaks[used - 1] == piece[0]
+        if not contiguous:
+            if used - begin > 1:
+                offsets[runs], counts[runs], lows[runs] = begin, used - begin, low_f
+                runs += 1
+                begin = used
+            used = begin
+            low_f = math.inf
+        if closes:
+            continue
+        for i in range(1 if contiguous else 0, k):
+            breaks[used] = piece[i]
+            used += 1
+        low_f = min(low_f, f_low)
+    return breaks, offsets, counts, lows, runs
+
+
+@numba.njit(cache=True, error_model="numpy")
+def circle_setup_of_all(mu, cov, radius, graded, before):
+    """The circle's points and runs at the gradient's level (F_min + 2·contour.DROP) for
+    every case of a flat batch, by today's functions or (``before``) those above; returns
+    per case the number of points and of runs, and the sum of the points, F values and
+    break points (a fingerprint: tests/test_collision_accuracy.py compares them bit by
+    bit)."""
+    n = radius.shape[0]
+    out = np.empty((n, 3))
+    for i in range(n):
+        k, R, sa, sb, uax, uay, da, db, gap, edge = _frames(mu, cov, radius, i)
+        if before:
+            pts, values = circle_points_before(R, sa, sb, da, db, gap)
+        else:
+            pts, values = contour.circle_points(R, sa, sb, da, db, gap, False)
+        level = values.min() + 2.0 * contour.DROP
+        if before:
+            breaks, offsets, counts, lows, runs = circle_runs_before(pts, values, level, graded, R, sa, sb, da, db)
+        else:
+            breaks, offsets, counts, lows, runs = contour.circle_runs(pts, values, level, graded, R, sa, sb, da, db)
+        total = pts.sum() + values.sum()
+        for r in range(runs):
+            total += lows[r] + breaks[offsets[r]:offsets[r] + counts[r]].sum()
+        out[i, 0], out[i, 1], out[i, 2] = pts.shape[0], runs, total
+    return out

@@ -366,6 +366,44 @@ def test_q_skips_the_gauss_hermite_rules_where_they_never_agree_with_the_same_bi
     assert low_runs >= 2000
 
 
+def test_the_circles_points_and_runs_are_the_same_bits_as_before_their_setup_was_trimmed():
+    """The circle's points are sorted in place and F evaluated once at each point before
+    the circle's turn (contour.circle_points), and the stretches' break points are written
+    into one buffer (contour.stretch_points), where the code before sorted with np.sort,
+    evaluated F twice and gave each stretch an array of its own (tests/previous_contour.py,
+    circle_points_before and circle_runs_before): about a fifth of a gradient's time around
+    the circle. On 9,000 cases of another seed (elongated, accuracy domain, tracked), with
+    and without graded break points, the points, their F, and every run's break points and
+    lowest F are those of the code before, bit for bit."""
+    from papf.planning import contour, general
+
+    import previous_contour
+    from references import elongated_cases, tracked_cases
+
+    rng = np.random.default_rng(1226)
+    runs_seen = 0
+    for cases in (elongated_cases(rng, 3000), random_cases(rng, 3000), tracked_cases(rng, 3000)):
+        m, c, r = (np.ascontiguousarray(a) for a in cases)
+        for i in range(len(r)):
+            _, R, sa, sb, _, _, da, db, gap, _ = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1],
+                                                                       c[i, 1, 1], r[i])
+            pts, values = contour.circle_points(R, sa, sb, da, db, gap, False)
+            pts_before, values_before = previous_contour.circle_points_before(R, sa, sb, da, db, gap)
+            np.testing.assert_array_equal(pts, pts_before)
+            np.testing.assert_array_equal(values, values_before)
+            for graded in (False, True):
+                level = values.min() + 2.0 * contour.DROP
+                now = contour.circle_runs(pts, values, level, graded, R, sa, sb, da, db)
+                before = previous_contour.circle_runs_before(pts, values, level, graded, R, sa, sb, da, db)
+                assert now[4] == before[4]
+                for k in range(now[4]):
+                    run = slice(now[1][k], now[1][k] + now[2][k])
+                    assert (now[1][k], now[2][k], now[3][k]) == (before[1][k], before[2][k], before[3][k])
+                    np.testing.assert_array_equal(now[0][run], before[0][run])
+                runs_seen += now[4]
+    assert runs_seen >= 15_000
+
+
 def test_the_critical_points_found_by_newton_steps_are_the_bisections_to_rounding():
     """Every critical point of F on the circle is the root of a branch of Eberly's secular
     function, decreasing and convex on its bracket. Geometric bisection took 50-odd steps
