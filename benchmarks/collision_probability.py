@@ -332,11 +332,14 @@ def contour_beside_previous(label, mu, cov, radius):
 
 def circle_setup_beside_previous(label, mu, cov, radius):
     """The circle's setup (its points, then its windows at the gradient's level) on the
-    cases whose ∇p goes around the circle, today's contour.circle_points and circle_runs
-    beside the code before 2026-12-24 (tests/previous_contour.py, circle_points_before and
-    circle_runs_before), in turn, best of 3; the same fingerprints asserted (the test
-    compares them bit by bit), and the gradient's whole time on the same cases."""
-    from previous_contour import TODAY, circle_setup_of_all, gradient_of_all
+    cases whose ∇p goes around the circle, with today's contour.circle_points beside the
+    points as found before 2026-12-24 (tests/previous_contour.py circle_points_before; the
+    windows by today's contour.circle_runs in both), in turn, best of 3; the same
+    fingerprints asserted (the test compares the points bit by bit), and the gradient's
+    whole time on the same cases. Then both Gauss–Hermite rules of the gradient on each
+    case's main window, with the weights times e^{x²/2} from today's table beside their
+    products formed at every node (previous_contour.hermite_before), the same sums asserted."""
+    from previous_contour import TODAY, circle_setup_of_all, gradient_of_all, hermite_sums, hermite_windows
 
     m, c, r, _, rows = _circle_rows(mu, cov, radius)
     args = (m[rows], c[rows], r[rows])
@@ -347,9 +350,17 @@ def circle_setup_beside_previous(label, mu, cov, radius):
             times[before].append(best_of(lambda: circle_setup_of_all(*args, False, before), repeat=1))
     t_now, t_before = (min(times[k]) / max(len(rows), 1) * 1e6 for k in (False, True))
     t_gradient = best_of(lambda: gradient_of_all(*args, TODAY), repeat=3) / max(len(rows), 1) * 1e6
+    windows = hermite_windows(*args)
+    assert np.array_equal(hermite_sums(windows, False), hermite_sums(windows, True))
+    rules = {False: [], True: []}
+    for _ in range(3):
+        for before in (False, True):
+            rules[before].append(best_of(lambda: hermite_sums(windows, before), repeat=1))
+    h_now, h_before = (min(rules[k]) / max(len(rows), 1) * 1e6 for k in (False, True))
     print(f"{label + ', circle setup':<34s} {len(rows):12,d} cases: {t_now:.2f} us a case, the code before "
-          f"{t_before:.2f} us ({t_before / t_now:.2f}x; the same points and windows); the gradient around the "
-          f"circle {t_gradient:.2f} us a case in all")
+          f"{t_before:.2f} us ({t_before / t_now:.2f}x; the same points and windows); the two Gauss-Hermite rules "
+          f"on the main window {h_now:.2f} us, before {h_before:.2f} us ({h_before / h_now:.2f}x; the same sums); "
+          f"the gradient around the circle {t_gradient:.2f} us a case in all")
 
 
 def three_obstacle_calls(label, mu, cov, radius, calls=2000):

@@ -482,12 +482,26 @@ def hermite_tolerance(R, sa, fmin):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _unweighted(x, w):
+    """The Gauss–Hermite weights times e^{x²/2}, for an integrand that carries its own
+    Gaussian (by the compiled exp, so that each product is the one formed at every node
+    before 2026-12-24, to the bit)."""
+    out = np.empty(x.shape[0])
+    for i in range(x.shape[0]):
+        out[i] = w[i] * math.exp(0.5 * x[i] * x[i])
+    return out
+
+
+_GH_WE = _unweighted(_GH_X, _GH_W)
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _hermite(kind, centre, sigma, params, n0, n1):
     a = b = c = 0.0
     for i in range(n0, n1):
         x = _GH_X[i]
         v0, v1, v2 = integrand(kind, centre + sigma * x, params)
-        w = _GH_W[i] * math.exp(0.5 * x * x) * sigma
+        w = _GH_WE[i] * sigma
         a += w * v0
         b += w * v1
         c += w * v2

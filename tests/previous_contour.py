@@ -157,11 +157,10 @@ def gradient_of_all(mu, cov, radius, version):
     return out
 
 
-# The circle's setup as it was before 2026-12-24: its points sorted by np.sort and F
-# evaluated twice at each, its stretches' break points each in an array of its own. Kept
-# as the peer of today's contour.circle_points and contour.circle_runs, which give the
-# same points, values and runs to the bit (tests/test_collision_accuracy.py) in less time
-# (benchmarks/collision_probability.py).
+# The circle's points as they were found before 2026-12-24: sorted by np.sort, moved round
+# the circle by np.concatenate and np.append, and F evaluated twice at each. Kept as the
+# peer of today's contour.circle_points, which gives the same points and values to the bit
+# (tests/test_collision_accuracy.py) in less time (benchmarks/collision_probability.py).
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -185,69 +184,12 @@ def circle_points_before(R, sa, sb, da, db, gap):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _stretch_piece_before(x0, x1, f0, f1, level, graded, R, sa, sb, da, db):
-    low, high, f_low = (x0, x1, f0) if f0 <= f1 else (x1, x0, f1)
-    end = high if max(f0, f1) <= level else contour._level_point(low, high, level, R, sa, sb, da, db, False)
-    piece = np.empty(6)
-    piece[0] = low
-    k = 1
-    for step in (2.0, 8.0, 32.0, 128.0):
-        target = f_low + step
-        if not graded or target >= min(level, max(f0, f1)):
-            break
-        piece[k] = contour._level_point(low, high, target, R, sa, sb, da, db, False)
-        k += 1
-    piece[k] = end
-    k += 1
-    if f0 > f1:
-        piece[:k] = piece[:k][::-1].copy()
-    return piece, k, f_low
-
-
-@numba.njit(cache=True, error_model="numpy")
-def circle_runs_before(pts, values, level, graded, R, sa, sb, da, db):
-    breaks = np.empty(8 * pts.shape[0] + 2)
-    offsets = np.empty(pts.shape[0], dtype=np.int64)
-    counts = np.empty(pts.shape[0], dtype=np.int64)
-    lows = np.empty(pts.shape[0])
-    runs = 0
-    begin = used = 0
-    low_f = math.inf
-    for j in range(pts.shape[0]):
-        closes = j == pts.shape[0] - 1
-        if not closes:
-            x0, x1 = pts[j], pts[j + 1]
-            f0, f1 = values[j], values[j + 1]
-            if x1 <= x0:
-                continue
-            closes = f0 > level and f1 > level
-        contiguous = False
-        if not closes:
-            piece, k, f_low = _stretch_piece_before(x0, x1, f0, f1, level, graded, R, sa, sb, da, db)
-            contiguous = used > begin and breaks[used - 1] == piece[0]
-        if not contiguous:
-            if used - begin > 1:
-                offsets[runs], counts[runs], lows[runs] = begin, used - begin, low_f
-                runs += 1
-                begin = used
-            used = begin
-            low_f = math.inf
-        if closes:
-            continue
-        for i in range(1 if contiguous else 0, k):
-            breaks[used] = piece[i]
-            used += 1
-        low_f = min(low_f, f_low)
-    return breaks, offsets, counts, lows, runs
-
-
-@numba.njit(cache=True, error_model="numpy")
 def circle_setup_of_all(mu, cov, radius, graded, before):
-    """The circle's points and runs at the gradient's level (F_min + 2·contour.DROP) for
-    every case of a flat batch, by today's functions or (``before``) those above; returns
-    per case the number of points and of runs, and the sum of the points, F values and
-    break points (a fingerprint: tests/test_collision_accuracy.py compares them bit by
-    bit)."""
+    """The circle's points (by today's contour.circle_points, or with ``before`` by
+    :func:`circle_points_before`), then its runs at the gradient's level (F_min +
+    2·contour.DROP, by contour.circle_runs), for every case of a flat batch; returns per
+    case the number of points and of runs, and the sum of the points, F values and break
+    points (a fingerprint; tests/test_collision_accuracy.py compares the points bit by bit)."""
     n = radius.shape[0]
     out = np.empty((n, 3))
     for i in range(n):
@@ -257,12 +199,75 @@ def circle_setup_of_all(mu, cov, radius, graded, before):
         else:
             pts, values = contour.circle_points(R, sa, sb, da, db, gap, False)
         level = values.min() + 2.0 * contour.DROP
-        if before:
-            breaks, offsets, counts, lows, runs = circle_runs_before(pts, values, level, graded, R, sa, sb, da, db)
-        else:
-            breaks, offsets, counts, lows, runs = contour.circle_runs(pts, values, level, graded, R, sa, sb, da, db)
+        breaks, offsets, counts, lows, runs = contour.circle_runs(pts, values, level, graded, R, sa, sb, da, db)
         total = pts.sum() + values.sum()
         for r in range(runs):
             total += lows[r] + breaks[offsets[r]:offsets[r] + counts[r]].sum()
         out[i, 0], out[i, 1], out[i, 2] = pts.shape[0], runs, total
+    return out
+
+
+@numba.njit(cache=True, error_model="numpy")
+def hermite_before(kind, centre, sigma, params, n0, n1):
+    """contour._hermite as it was before 2026-12-24: each weight times e^{x²/2} formed at
+    every node (today's takes them from a table made once, contour._GH_WE)."""
+    a = b = c = 0.0
+    for i in range(n0, n1):
+        x = contour._GH_X[i]
+        v0, v1, v2 = contour.integrand(kind, centre + sigma * x, params)
+        w = contour._GH_W[i] * math.exp(0.5 * x * x) * sigma
+        a += w * v0
+        b += w * v1
+        c += w * v2
+    return a, b, c
+
+
+@numba.njit(cache=True, error_model="numpy")
+def hermite_windows(mu, cov, radius):
+    """Where the gradient's Gauss–Hermite rules are centred on every case of a flat batch:
+    (n, 8) rows (centre, σ, R, σ_a, σ_b, d_a, d_b, F_min) of its main window (that of its
+    lowest F, at the gradient's level), σ = 0 where there is none."""
+    n = radius.shape[0]
+    out = np.zeros((n, 8))
+    for i in range(n):
+        k, R, sa, sb, uax, uay, da, db, gap, edge = _frames(mu, cov, radius, i)
+        pts, values = contour.circle_points(R, sa, sb, da, db, gap, False)
+        fmin = values.min()
+        breaks, offsets, counts, lows, runs = contour.circle_runs(pts, values, fmin + 2.0 * contour.DROP, False,
+                                                                  R, sa, sb, da, db)
+        if runs == 0:
+            continue
+        main = 0
+        for r in range(1, runs):
+            if lows[r] < lows[main]:
+                main = r
+        run = breaks[offsets[main]:offsets[main] + counts[main]]
+        centre, best = run[0], math.inf
+        for j in range(counts[main]):
+            f = contour.mahalanobis(run[j], R, sa, sb, da, db)
+            if f < best:
+                best, centre = f, run[j]
+        sigma = (run[counts[main] - 1] - run[0]) / (2.0 * math.sqrt(2.0 * contour.DROP))
+        out[i, 0], out[i, 1] = centre, sigma
+        out[i, 2], out[i, 3], out[i, 4], out[i, 5], out[i, 6], out[i, 7] = R, sa, sb, da, db, fmin
+    return out
+
+
+@numba.njit(cache=True, error_model="numpy")
+def hermite_sums(windows, before):
+    """Both Gauss–Hermite rules (20 and 32 nodes) of the gradient on each of
+    :func:`hermite_windows`' windows, by today's contour._hermite or (``before``)
+    :func:`hermite_before`: (n, 6), the three sums of each rule."""
+    n = windows.shape[0]
+    out = np.zeros((n, 6))
+    for i in range(n):
+        centre, sigma = windows[i, 0], windows[i, 1]
+        params = windows[i, 2:8].copy()
+        for rule in range(2):
+            n0, n1 = (0, 20) if rule == 0 else (20, 52)
+            if before:
+                s = hermite_before(contour.GRADIENT, centre, sigma, params, n0, n1)
+            else:
+                s = contour._hermite(contour.GRADIENT, centre, sigma, params, n0, n1)
+            out[i, 3 * rule], out[i, 3 * rule + 1], out[i, 3 * rule + 2] = s
     return out

@@ -26,6 +26,17 @@ def in_domain(p):
     return (p >= 1e-12) & (p <= 1 - 1e-9)
 
 
+def _eigenframes(m, c, r):
+    """Each case of a flat batch in its scaled eigenframe (papf.planning.general._scaled_frame):
+    (i, R, σ_a, σ_b, d_a, d_b, gap, edge), a case at a time."""
+    from papf.planning import general
+
+    for i in range(len(r)):
+        _, R, sa, sb, _, _, da, db, gap, edge = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1],
+                                                                      c[i, 1, 1], r[i])
+        yield i, R, sa, sb, da, db, gap, edge
+
+
 @pytest.mark.parametrize("complement", [False, True])
 def test_isotropic_matches_noncentral_chi_square(complement):
     # exact reference; radius from 0.01σ to 100σ, offsets from zero to far outside
@@ -260,9 +271,7 @@ def test_q_is_integrated_at_once_where_a_rectangle_in_the_disk_bounds_it_below_0
     _, m, c, r = _prepare(mu, cov, radius)
     q = probability_of_all(m, c, r, True)
     bounds, old_rule = np.full(n, np.inf), np.zeros(n, bool)
-    for i in range(n):
-        _, R, a, b, _, _, da, db, _, edge = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1], c[i, 1, 1],
-                                                                  r[i])
+    for i, R, a, b, da, db, _, edge in _eigenframes(m, c, r):
         if edge < 0.0:
             bounds[i] = general.complement_bound(R, a, b, da, db, edge)
             old_rule[i] = edge * edge >= 2.0 * b * b * general.SURELY_INSIDE
@@ -286,7 +295,7 @@ def test_a_window_whose_peak_is_negligible_is_bounded_and_left_out_with_the_same
     (tests/previous_contour.py, TODAYS_RULES) on every case of the batch, and q is within
     1e-9 of 30-digit mpmath where it is used and promised (0.99 < p <= 1 - 1e-9)."""
     import previous_contour
-    from papf.planning import contour, general
+    from papf.planning import contour
 
     from references import tracked_cases
 
@@ -295,9 +304,7 @@ def test_a_window_whose_peak_is_negligible_is_bounded_and_left_out_with_the_same
     for cases in (domain, tracked_cases(rng, 6000)):
         m, c, r = (np.ascontiguousarray(a) for a in cases)
         fixed = {0: [], 1: []}
-        for i in range(len(r)):
-            _, R, sa, sb, _, _, da, db, gap, edge = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1],
-                                                                          c[i, 1, 1], r[i])
+        for i, R, sa, sb, da, db, gap, edge in _eigenframes(m, c, r):
             for which in (0, 1) if edge < 0.0 else (1,):
                 before = previous_contour._integrate(which, R, sa, sb, da, db, gap, False, False)[3]
                 now = contour._integrate(which, R, sa, sb, da, db, gap, False, contour.HERMITE_Q_FROM)[3]
@@ -335,7 +342,7 @@ def test_q_skips_the_gauss_hermite_rules_where_they_never_agree_with_the_same_bi
     bits as today's code with the rules tried on every run (tests/previous_contour.py
     HERMITE_EVERYWHERE)."""
     import previous_contour
-    from papf.planning import contour, general
+    from papf.planning import contour
 
     from references import elongated_cases, tracked_cases
 
@@ -343,9 +350,7 @@ def test_q_skips_the_gauss_hermite_rules_where_they_never_agree_with_the_same_bi
     low_runs = 0
     for cases in (elongated_cases(rng, 3000), random_cases(rng, 3000), tracked_cases(rng, 3000)):
         m, c, r = (np.ascontiguousarray(a) for a in cases)
-        for i in range(len(r)):
-            _, R, sa, sb, _, _, da, db, gap, edge = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1],
-                                                                          c[i, 1, 1], r[i])
+        for i, R, sa, sb, da, db, gap, edge in _eigenframes(m, c, r):
             if not edge < 0.0:
                 continue
             pts, values = contour.circle_points(R, sa, sb, da, db, gap, False)
@@ -366,42 +371,40 @@ def test_q_skips_the_gauss_hermite_rules_where_they_never_agree_with_the_same_bi
     assert low_runs >= 2000
 
 
-def test_the_circles_points_and_runs_are_the_same_bits_as_before_their_setup_was_trimmed():
+def test_the_circles_points_and_the_gauss_hermite_sums_are_the_same_bits_as_before_they_were_trimmed():
     """The circle's points are sorted in place and F evaluated once at each point before
-    the circle's turn (contour.circle_points), and the stretches' break points are written
-    into one buffer (contour.stretch_points), where the code before sorted with np.sort,
-    evaluated F twice and gave each stretch an array of its own (tests/previous_contour.py,
-    circle_points_before and circle_runs_before): about a fifth of a gradient's time around
-    the circle. On 9,000 cases of another seed (elongated, accuracy domain, tracked), with
-    and without graded break points, the points, their F, and every run's break points and
-    lowest F are those of the code before, bit for bit."""
-    from papf.planning import contour, general
+    the circle's turn (contour.circle_points), where the code before sorted with np.sort,
+    moved them round the circle with np.concatenate and np.append and evaluated F twice
+    (tests/previous_contour.py circle_points_before): about a quarter of the circle's setup
+    (benchmarks/collision_probability.py, "circle setup"). The Gauss–Hermite rules take
+    their weights times e^{x²/2} from a table made once by the same compiled exp
+    (contour._GH_WE), where they formed that product at every node
+    (previous_contour.hermite_before). On 9,000 cases of another seed (elongated, accuracy
+    domain, tracked) the points and their F are those of the code before, bit for bit, so
+    are the windows found from them, and so are both rules' sums on each case's main
+    window."""
+    from papf.planning import contour
 
     import previous_contour
     from references import elongated_cases, tracked_cases
 
     rng = np.random.default_rng(1226)
-    runs_seen = 0
+    points = 0
     for cases in (elongated_cases(rng, 3000), random_cases(rng, 3000), tracked_cases(rng, 3000)):
         m, c, r = (np.ascontiguousarray(a) for a in cases)
-        for i in range(len(r)):
-            _, R, sa, sb, _, _, da, db, gap, _ = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1],
-                                                                       c[i, 1, 1], r[i])
+        for i, R, sa, sb, da, db, gap, _ in _eigenframes(m, c, r):
             pts, values = contour.circle_points(R, sa, sb, da, db, gap, False)
             pts_before, values_before = previous_contour.circle_points_before(R, sa, sb, da, db, gap)
             np.testing.assert_array_equal(pts, pts_before)
             np.testing.assert_array_equal(values, values_before)
-            for graded in (False, True):
-                level = values.min() + 2.0 * contour.DROP
-                now = contour.circle_runs(pts, values, level, graded, R, sa, sb, da, db)
-                before = previous_contour.circle_runs_before(pts, values, level, graded, R, sa, sb, da, db)
-                assert now[4] == before[4]
-                for k in range(now[4]):
-                    run = slice(now[1][k], now[1][k] + now[2][k])
-                    assert (now[1][k], now[2][k], now[3][k]) == (before[1][k], before[2][k], before[3][k])
-                    np.testing.assert_array_equal(now[0][run], before[0][run])
-                runs_seen += now[4]
-    assert runs_seen >= 15_000
+            points += len(pts)
+        np.testing.assert_array_equal(previous_contour.circle_setup_of_all(m, c, r, True, False),
+                                      previous_contour.circle_setup_of_all(m, c, r, True, True))
+        windows = previous_contour.hermite_windows(m, c, r)
+        sums = previous_contour.hermite_sums(windows, False)
+        np.testing.assert_array_equal(sums, previous_contour.hermite_sums(windows, True))
+        assert np.count_nonzero(sums[:, 2]) >= 0.9 * len(r)  # each rule's ∮ e^{-F/2}: a main window found
+    assert points >= 9000 * 8
 
 
 def test_the_critical_points_found_by_newton_steps_are_the_bisections_to_rounding():
@@ -418,7 +421,7 @@ def test_the_critical_points_found_by_newton_steps_are_the_bisections_to_roundin
     binades and double roots at the astroid's edge, each root is a root to rounding
     (the secular function within 4 ulps of 0) and within the double root's own
     conditioning of the bisection's."""
-    from papf.planning import contour, general
+    from papf.planning import contour
 
     from references import elongated_cases, tracked_cases
 
@@ -426,9 +429,7 @@ def test_the_critical_points_found_by_newton_steps_are_the_bisections_to_roundin
     roots = level_points = 0
     for cases in (elongated_cases(rng, 3000), random_cases(rng, 3000), tracked_cases(rng, 3000)):
         m, c, r = cases
-        for i in range(len(r)):
-            _, R, sa, sb, _, _, da, db, gap, _ = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1],
-                                                                       c[i, 1, 1], r[i])
+        for i, R, sa, sb, da, db, gap, _ in _eigenframes(m, c, r):
             now, before = np.empty(16), np.empty(16)
             n = contour.critical_angles(R, da, db, gap, now, False)
             assert contour.critical_angles(R, da, db, gap, before, True) == n
@@ -500,7 +501,7 @@ def test_the_gauss_hermite_rules_agree_within_the_integrands_own_rounding_noise(
     most of them (against under 60 % within 10^-13), and the value they agree on is the
     trapezoid rule's within ten times that tolerance. (Accuracy against mpmath in the tracked regime is
     tests/test_collision_extremes.py's, unchanged.)"""
-    from papf.planning import contour, general
+    from papf.planning import contour
 
     from references import tracked_cases
 
@@ -509,9 +510,7 @@ def test_the_gauss_hermite_rules_agree_within_the_integrands_own_rounding_noise(
     mu, cov, r = tracked_cases(np.random.default_rng(1220), 200)
     agreed_now = agreed_before = windows = 0
     worst = 0.0
-    for i in range(len(r)):
-        _, R, sa, sb, _, _, da, db, gap, _ = general._scaled_frame(mu[i, 0], mu[i, 1], cov[i, 0, 0], cov[i, 0, 1],
-                                                                   cov[i, 1, 1], r[i])
+    for i, R, sa, sb, da, db, gap, _ in _eigenframes(mu, cov, r):
         angles = np.empty(16)
         n = contour.critical_angles(R, da, db, gap, angles, False)
         centre = min(angles[:n], key=lambda t: contour.mahalanobis(t, R, sa, sb, da, db))
