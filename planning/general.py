@@ -15,8 +15,11 @@ Each case goes, in order, to the first of these that applies:
 4. otherwise p along minor-axis chords (:mod:`papf.planning.chords`) and, when p > 0.99 (the
    mean is then inside the disk), q = 1 − p around the circle (:mod:`papf.planning.contour`);
    where a bound already puts q below 0.0099 (:func:`complement_bound`), q alone, without
-   the chord integral whose value would be discarded; the gradient always around the
-   circle.
+   the chord integral whose value would be discarded; the gradient around the circle,
+   but where the mean is at the disk's centre: there p(c + δ) = p(c − δ), so ∇p = 0
+   exactly (around the circle its two components are sums that cancel to rounding noise,
+   which no rule certifies against their near-zero scale: 100–160 µs a case in the
+   adaptive rule for a near-round belief 30 σ inside a disk).
 
 Lengths are first divided by a power of two near σ_major (:mod:`papf.planning.eigenframe`),
 so no product over- or underflows whatever the units, and the determinant is formed
@@ -145,6 +148,8 @@ def gradient_case(mx, my, sxx, sxy, syy, R):
         return 0.0, 0.0, OK
     if (math.hypot(da, db) + R) > MAX_SPAN * sa:
         return math.nan, math.nan, OUTSIDE_DOMAIN
+    if da == 0.0 and db == 0.0:  # the mean at the disk's centre: p is even in its offset
+        return 0.0, 0.0, OK
     small, RR, ga, gb, g2, trace = _small_disk(R, sa, sb, da, db)
     if small:
         base = math.exp(_log_base(R, sa, sb, da, db))

@@ -266,7 +266,8 @@ def _circle_sums(R, mx, my, a, b, c, first, step, count):
 def gradient(mu, cov, radius, out, certified):
     """∇_p p = R ∮ N(R u(θ); μ_δ, Σ) u(θ) dθ into ``out`` (n, 2), trapezoid rule.
 
-    A component that is 0 by symmetry is judged against the circle's mass ∮ N R dθ."""
+    A component that is 0 by symmetry is judged against the circle's mass ∮ N R dθ; with
+    the mean at the disk's centre both are, and are returned as 0 at once."""
     for i in range(radius.shape[0]):
         sxx, sxy, syy = cov[i, 0, 0], cov[i, 0, 1], cov[i, 1, 1]
         det = sxx * syy - sxy * sxy
@@ -280,6 +281,11 @@ def gradient(mu, cov, radius, out, certified):
         gap = math.hypot(mx, my) - R
         if gap * gap > 2.0 * lam_max * (FAR_EXPONENT + math.log(max(R / math.sqrt(det), 1.0))):
             out[i, 0] = 0.0  # |∇p| ≤ R/√|Σ| e^{−gap²/(2λ_max)}: rounds to 0
+            out[i, 1] = 0.0
+            certified[i] = True
+            continue
+        if mx == 0.0 and my == 0.0:  # the mean at the disk's centre: p is even in the offset
+            out[i, 0] = 0.0
             out[i, 1] = 0.0
             certified[i] = True
             continue

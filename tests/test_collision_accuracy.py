@@ -490,6 +490,33 @@ def test_a_gradient_that_rounds_to_zero_is_not_integrated():
     np.testing.assert_array_equal(collision_probability_gradient(mu, cov, R), [0.0, 0.0])
 
 
+def test_the_gradient_at_the_disks_centre_is_zero_at_once():
+    """With the mean at the disk's centre p(c + δ) = p(c − δ), so ∇p = 0. Around the circle
+    its two components are sums that cancel to rounding noise, which the quick rules do not
+    certify against their near-zero scale: for a near-round belief some 30 σ inside the
+    disk (two such cases in 5,045 of the benchmark's elongated set, seed 7) the adaptive
+    rule took 100–160 µs a case. The general method now returns 0 there at once
+    (papf.planning.general.gradient_case), and so does the ray rule (papf.planning.rays,
+    which returned ~1e-17 before). It is the limit of its neighbours: off the centre by δ
+    and 2δ, on a belief of condition number 100, |∇p| doubles within 1 %."""
+    from papf.planning import contour, general
+
+    # the slower of the two, as the benchmark's generator drew it (tests/references.elongated_cases)
+    cov = np.array([[2.391752386889681, 0.003954922260600739], [0.003954922260600739, 2.4551452634841175]])
+    R = 45.69912199315282
+    _, Rs, a, b, _, _, da, db, gap, _ = general._scaled_frame(0.0, 0.0, cov[0, 0], cov[0, 1], cov[1, 1], R)
+    assert (da, db) == (0.0, 0.0)
+    assert not contour._integrate(1, Rs, a, b, da, db, gap, False, contour.HERMITE_Q_FROM)[3]
+    np.testing.assert_array_equal(collision_probability_gradient(np.zeros(2), cov, R), [0.0, 0.0])
+    cov = np.array([[0.01, 0.0], [0.0, 1.0]])  # condition number 100: the general method
+    R = 1.5
+    np.testing.assert_array_equal(collision_probability_gradient(np.zeros(2), cov, R), [0.0, 0.0])
+    for direction in (np.array([1.0, 0.0]), np.array([0.6, 0.8])):
+        small, twice = (np.linalg.norm(collision_probability_gradient(k * 1e-4 * direction, cov, R))
+                        for k in (1.0, 2.0))
+        assert small > 0.0 and twice / small == pytest.approx(2.0, rel=0.01)
+
+
 def test_the_gauss_hermite_rules_agree_within_the_integrands_own_rounding_noise():
     """A tracker's belief is 10^-3-10^-4 of R across, so e^{-F/2} on the circle carries
     about sqrt(F) eps R/sigma_minor of relative rounding noise (10^-12-10^-11): two
