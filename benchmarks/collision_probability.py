@@ -269,7 +269,7 @@ def _circle_rows(mu, cov, radius):
     """(m, c, r, q_rows, g_rows): a batch flattened, and the cases of it that reach the
     circle: for q where the general method takes it (the ray rule does not certify p, the
     mean is inside the disk, p > 0.99), for ∇p where the ray rule does not certify the
-    gradient (less the far field and the small disk)."""
+    gradient (less the far field, the small disk and a mean at the centre)."""
     from papf.planning import general, rays
 
     _, m, c, r = _prepare(mu, cov, radius)
@@ -280,21 +280,22 @@ def _circle_rows(mu, cov, radius):
     q_rows = np.flatnonzero(~certified & inside & (p > general.COMPLEMENT_FROM))
     grad, grad_certified = np.empty((len(r), 2)), np.empty(len(r), bool)
     rays.gradient(m, c, r, grad, grad_certified)
-    # less the far field and the small disk, which the general method takes without the circle
+    # less the far field, the small disk and the centre, which the general method takes without the circle
     lam = np.linalg.eigvalsh(c)
     det = lam[:, 0] * lam[:, 1]
     edge = np.hypot(m[:, 0], m[:, 1]) - r
     far = edge**2 > 2.0 * lam[:, 1] * (general.FAR_EXPONENT + np.maximum(0.0, np.log(r / np.sqrt(det))))
     inverse_mu = np.linalg.solve(c, m[..., None])[..., 0]
     small = r**2 * ((inverse_mu**2).sum(axis=1) + 1.0 / lam[:, 0] + 1.0 / lam[:, 1]) <= general.SMALL_DISK
-    g_rows = np.flatnonzero(~grad_certified & ~far & ~small)
+    centred = (m == 0.0).all(axis=1)  # ∇p = 0 at once (papf.planning.general.gradient_case)
+    g_rows = np.flatnonzero(~grad_certified & ~far & ~small & ~centred)
     return m, c, r, q_rows, g_rows
 
 
 def contour_beside_previous(label, mu, cov, radius):
     """Around the circle, on the cases of a batch that reach it: q where the general method
     takes it (the ray rule does not certify p, the mean is inside the disk, p > 0.99) and ∇p
-    where the ray rule does not certify the gradient (less the far field and the small disk);
+    where the ray rule does not certify the gradient (less the far field, the small disk and a mean at the centre);
     today's code beside the code before 2026-12-20 (tests/previous_contour.py BEFORE: every
     window integrated, no check that the result rounds to 0, the Gauss–Hermite rules held
     to 10⁻¹³), in turn, best of 3 each; the mean and the slowest case (each timed alone) of
