@@ -141,9 +141,11 @@ def split_by_method(label, mu, cov, radius):
 
 def chord_rule_stages(label, mu, cov, radius):
     """On the cases of a batch that take the chord rule (not certified by the ray rule, not
-    in the far field): its time per case up to the mode, up to the window's ends, and
-    whole (the rest is the nested trapezoid rule; the adaptive rule where that does not
-    certify), each a compiled loop over those cases, best of 3."""
+    in the far field): the interior cases its Gauss–Hermite rules take, beside the
+    window's rules on the same cases (today's code path before 2026-12-24, in turn); then,
+    on the cases the window's rules take, the time per case up to the mode, up to the
+    window's ends, and whole (the rest is the nested trapezoid rule; the adaptive rule
+    where that does not certify), each a compiled loop over those cases, best of 3."""
     import numba
     import previous_chord_rule
 
@@ -152,11 +154,26 @@ def chord_rule_stages(label, mu, cov, radius):
     args = chord_cases(mu, cov, radius)
 
     @numba.njit
+    def by_hermite(R, sa, sb, da, db):
+        """Which cases the Gauss–Hermite rules take (interior, and the rules agree)."""
+        out = np.zeros(R.shape[0], dtype=np.bool_)
+        for i in range(R.shape[0]):
+            out[i] = chords.interior(R[i], sa[i], sb[i], da[i], db[i]) and chords.by_hermite(
+                R[i], sa[i], sb[i], da[i], db[i])[1]
+        return out
+
+    @numba.njit
     def stages(R, sa, sb, da, db, upto):
         total = 0.0
         for i in range(R.shape[0]):
             if upto == 3:
                 total += chords.probability(R[i], sa[i], sb[i], da[i], db[i])[0]
+                continue
+            if upto == 4:  # the window's rules alone, as before 2026-12-24
+                p, ok, t_mode, t_lo, t_hi, peak = chords.by_trapezoid(R[i], sa[i], sb[i], da[i], db[i])
+                if not ok:
+                    p = chords.adaptive_on_window(t_mode, t_lo, t_hi, peak, R[i], sa[i], sb[i], da[i], db[i])[0]
+                total += p
                 continue
             lo, hi = chords.bracket(R[i], da[i])
             t_mode, peak = chords._mode(lo, hi, R[i], sa[i], sb[i], da[i], db[i])
@@ -165,6 +182,11 @@ def chord_rule_stages(label, mu, cov, radius):
                 t_lo, t_hi = chords.window(t_mode, peak, lo, hi, R[i], sa[i], sb[i], da[i], db[i])
                 total += t_lo + t_hi
         return total
+
+    @numba.njit
+    def window_rules(R, sa, sb, da, db, out):
+        for i in range(R.shape[0]):
+            out[i] = stages(R[i:i + 1], sa[i:i + 1], sb[i:i + 1], da[i:i + 1], db[i:i + 1], 4)
 
     @numba.njit
     def uncertified(R, sa, sb, da, db):
@@ -182,13 +204,33 @@ def chord_rule_stages(label, mu, cov, radius):
             else:
                 out[i] = chords.probability(R[i], sa[i], sb[i], da[i], db[i])[0]
 
+    hermite = by_hermite(*args)
+    interior = tuple(np.ascontiguousarray(a[hermite]) for a in args)
+    window = tuple(np.ascontiguousarray(a[~hermite]) for a in args)
+    seconds = {3: [], 4: []}
+    for upto in (3, 4):
+        stages(*(a[:10] for a in interior), upto)
+    for _ in range(3):  # in turn
+        for upto in (3, 4):
+            start = time.perf_counter()
+            stages(*interior, upto)
+            seconds[upto].append(time.perf_counter() - start)
+    t_now, t_before = (min(seconds[u]) / max(len(interior[0]), 1) * 1e6 for u in (3, 4))
+    now_p, before_p = np.empty(len(interior[0])), np.empty(len(interior[0]))
+    values(*interior, now_p, False)
+    window_rules(*interior, before_p)
+    keep = before_p >= 1e-300
+    worst = np.max(np.abs(now_p[keep] / before_p[keep] - 1)) if keep.any() else 0.0
+    print(f"{label + ', interior':<34s} {hermite.mean():12.0%} of {len(args[0]):,d} by the Gauss-Hermite rules: "
+          f"{t_now:.2f} us a case, the window's rules on them {t_before:.2f} us: {t_before / t_now:.2f}x "
+          f"(best of 3 in turn); values within {worst:.1e}")
     per_case = {}
     for upto in (1, 2, 3):
-        stages(*(a[:10] for a in args), upto)
-        per_case[upto] = best_of(lambda: stages(*args, upto), repeat=3) / len(args[0]) * 1e6
-    print(f"{label:<34s} {len(args[0]):12,d} cases take the chord rule: {per_case[3]:.2f} us a case, of which the "
-          f"mode {per_case[1]:.2f}, the window's ends {per_case[2] - per_case[1]:.2f} and the integral "
-          f"{per_case[3] - per_case[2]:.2f}; {uncertified(*args):,d} of them by the adaptive rule")
+        stages(*(a[:10] for a in window), upto)
+        per_case[upto] = best_of(lambda: stages(*window, upto), repeat=3) / len(window[0]) * 1e6
+    print(f"{label:<34s} {len(window[0]):12,d} cases take the window's rules: {per_case[3]:.2f} us a case, of which "
+          f"the mode {per_case[1]:.2f}, the window's ends {per_case[2] - per_case[1]:.2f} and the integral "
+          f"{per_case[3] - per_case[2]:.2f}; {uncertified(*window):,d} of them by the adaptive rule")
     # beside the rule before its curvature bounds (tests/previous_chord_rule.py), in turn
     now, before = np.empty(len(args[0])), np.empty(len(args[0]))
     seconds = {True: [], False: []}
@@ -412,6 +454,7 @@ def main(seed: int = 2026):
     split_by_method("accuracy domain, by method", *domain)
     chord_rule_stages("elongated, the chord rule's stages", *elongated)
     chord_rule_stages("accuracy domain, the chord rule", *domain)
+    chord_rule_stages("tracked regime, the chord rule", *tracked_cases(np.random.default_rng(seed + 1), 20_000))
     general_beside_previous("elongated, the general method", *elongated)
     general_beside_previous("risk-sampling's rollouts, EKF", *risk_sampling_rollout_cases())
     contour_beside_previous("elongated", *(a[:20_000] for a in elongated))

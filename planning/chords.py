@@ -22,6 +22,13 @@ where they do not. The integrand is formed from error functions where that canno
 underflow, and in logarithms elsewhere, so p keeps its relative accuracy down to the
 smallest normal double; a needle-thin belief (σ_a ≪ R) is a narrow window rather than a
 spike that fixed nodes step over.
+
+Where the weight φ_a sits well inside the chords (its mean at least ``INTERIOR`` σ_a from
+both ends) and D has no cliff near its mean, p = E[D(h(T))], T ~ N(d_a, σ_a²), and two
+Gauss–Hermite rules whose weight is φ_a itself take it at once, without the mode and the
+window (:func:`interior`, :func:`by_hermite`): 26 evaluations of D, 3.5–4 times faster than
+the window's rules on those cases, a quarter of the chord cases of the elongated and
+accuracy-domain sets and three quarters of the tracked regime's (2026-12-24).
 """
 
 from __future__ import annotations
@@ -33,7 +40,7 @@ import numpy as np
 
 from papf.planning.integrands import CHORD, chord_offsets, log_chord_integrand
 from papf.planning.normal import LOG_SQRT_2PI, log_chord
-from papf.planning.quadrature import adaptive
+from papf.planning.quadrature import EXPECTATION_SPLIT, EXPECTATION_W, EXPECTATION_X, adaptive
 
 # The window holds t where ln f is within DROP of its maximum: the mass outside it is
 # below e^{−DROP}/(1 − e^{−DROP}) ≈ 1.3e-14 of the total.
@@ -322,10 +329,84 @@ def by_trapezoid(R, sa, sb, da, db):
     return math.exp(peak) * value, ok, t_mode, t_lo, t_hi, peak
 
 
+# A chord's weight φ_a whose mean is at least INTERIOR σ_a inside both chord ends (where
+# it has fallen by e^{−40}, below 2·10⁻¹⁹ of its mass beyond them) is an interior case:
+# see :func:`interior` and :func:`by_hermite`.
+INTERIOR = 9.0
+
+
+@numba.njit(cache=True, error_model="numpy")
+def chord_mass(t, R, sb, db):
+    """D(h(t)) = P(|Y| ≤ h(t)), Y ~ N(d_b, σ_b²), for |t| < R: from error functions as in
+    :func:`_ratio` (a sum of two erf where the chord holds the mean's projection, else a
+    difference of two erfc), by ``log_chord`` where that difference would lose digits."""
+    h = math.sqrt((R - t) * (R + t))
+    adb = abs(db)
+    h_minus_db = ((R - adb) * (R + adb) - t * t) / (h + adb)
+    u = h_minus_db / sb
+    v = (h + adb) / sb
+    if u > 0.0:
+        return 0.5 * (math.erf(u * _SQRT_HALF) + math.erf(v * _SQRT_HALF))
+    big = math.erfc(-u * _SQRT_HALF)
+    d = 0.5 * (big - math.erfc(v * _SQRT_HALF))
+    if d < SHORT * big:
+        return math.exp(log_chord(h, db, sb, h_minus_db))
+    return d
+
+
+@numba.njit(cache=True, error_model="numpy")
+def interior(R, sa, sb, da, db):
+    """Whether p = E[D(h(T))], T ~ N(d_a, σ_a²), is left to :func:`by_hermite`: the mean at
+    least ``INTERIOR`` σ_a inside both chord ends, so that h(t) = √(R² − t²), whose branch
+    points are the ends, is analytic well beyond the rules' outermost nodes (6.6 σ_a), and
+    no cliff of D near the mean: D falls from about 1 to about 0 where h passes |d_b|, at
+    t = ±√(R² − d_b²), across about σ_b |d_b|/√(R² − d_b²) in t; nested rules of a few
+    dozen nodes can agree without resolving a fall sharper than σ_a (the trapezoid rule
+    did, tests/test_collision_accuracy.py's chord cut short by a cliff), so such a fall
+    within ``INTERIOR`` σ_a of the mean is left to the window's rules."""
+    if R - abs(da) < INTERIOR * sa:
+        return False
+    adb = abs(db)
+    if adb >= R:  # h < |d_b| on every chord: D has no cliff
+        return True
+    cut = math.sqrt((R - adb) * (R + adb))
+    if min(abs(cut - da), abs(cut + da)) >= INTERIOR * sa:
+        return True
+    return sb * adb >= sa * cut
+
+
+@numba.njit(cache=True, error_model="numpy")
+def by_hermite(R, sa, sb, da, db):
+    """(p, agreed) for an :func:`interior` case: p = ∫ φ_a(t) D(h(t)) dt = E[D(h(T))] up to
+    the weight's mass beyond the chord's ends, where D vanishes, by probabilists'
+    Gauss–Hermite rules of 10 and 16 nodes centred on d_a with scale σ_a (the chord's
+    Gaussian is their weight, so D alone is sampled: 26 evaluations, no mode or window to
+    find). Agreed when they agree within the trapezoid rule's tolerance (1e-13, or the
+    integrand's rounding noise of R/σ_a ulps) and p is a normal double well above
+    underflow; the 16-node value is returned. A D that varies by orders of magnitude
+    across the weight (the mean's projection outside the chords) is far from any
+    polynomial there, and the rules then disagree."""
+    tolerance = max(TRAPEZOID_RTOL, NOISE * R / sa)
+    low = 0.0
+    for i in range(EXPECTATION_SPLIT):
+        low += EXPECTATION_W[i] * chord_mass(da + sa * EXPECTATION_X[i], R, sb, db)
+    high = 0.0
+    for i in range(EXPECTATION_SPLIT, EXPECTATION_X.shape[0]):
+        high += EXPECTATION_W[i] * chord_mass(da + sa * EXPECTATION_X[i], R, sb, db)
+    return high, high >= 1e-290 and abs(high - low) <= tolerance * high
+
+
 @numba.njit(cache=True, error_model="numpy")
 def probability(R, sa, sb, da, db):
     """(p, converged) in the eigenframe: minor/major standard deviations sa ≤ sb and the
-    offsets da, db of the mean along them (lengths of order 1)."""
+    offsets da, db of the mean along them (lengths of order 1). An :func:`interior` case
+    by :func:`by_hermite` where its rules agree; otherwise, or where they do not, by the
+    nested trapezoid rule on the window (:func:`by_trapezoid`), and by the adaptive rule
+    where that does not certify."""
+    if interior(R, sa, sb, da, db):
+        p, agreed = by_hermite(R, sa, sb, da, db)
+        if agreed:
+            return p, True
     p, ok, t_mode, t_lo, t_hi, peak = by_trapezoid(R, sa, sb, da, db)
     if ok:
         return p, True

@@ -62,6 +62,14 @@ _X20, _W20 = np.polynomial.hermite_e.hermegauss(20)
 _X32, _W32 = np.polynomial.hermite_e.hermegauss(32)
 HERMITE_X = np.concatenate([_X20, _X32])
 HERMITE_W = np.concatenate([_W20, _W32])
+# The same for a Gaussian that is the integrand's own weight (the chord rule's interior
+# case, :func:`papf.planning.chords.by_hermite`): rules of 10 and 16 nodes (0:10, then
+# 10:26), the weights normalised to sum to 1, so that the rule is an expectation.
+_X10, _W10 = np.polynomial.hermite_e.hermegauss(10)
+_X16, _W16 = np.polynomial.hermite_e.hermegauss(16)
+EXPECTATION_X = np.concatenate([_X10, _X16])
+EXPECTATION_W = np.concatenate([_W10 / _W10.sum(), _W16 / _W16.sum()])
+EXPECTATION_SPLIT = 10
 MAX_INTERVALS = 200
 
 

@@ -683,3 +683,73 @@ def test_a_chord_cut_short_by_a_cliff_costs_no_accuracy_where_p_is_above_099():
     mu, cov = np.array([[case[3], case[4]]]), np.array([[[case[1] ** 2, 0.0], [0.0, case[2] ** 2]]])
     q = probability_of_all(mu, cov, np.array([case[0]]), True)[0]
     assert q == pytest.approx(float(q_want), rel=1e-9, abs=0.0)
+
+
+def _mp_chord_probability(R, sa, sb, da, db, dps=40):
+    """p = ∫ φ_a(t) P(|Y| ≤ h(t)) dt in mpmath, split finely around the mean and at the
+    cliff h = |d_b| where it lies near the mean."""
+    mpmath.mp.dps = dps
+    R, sa, sb, da, db = (mpmath.mpf(float(x)) for x in (R, sa, sb, da, abs(db)))
+
+    def f(t):
+        h = mpmath.sqrt(max((R - t) * (R + t), 0))
+        return mpmath.npdf(t, da, sa) * (mpmath.ncdf((h - db) / sb) - mpmath.ncdf((-h - db) / sb))
+
+    lo, hi = max(-R, da - 12 * sa), min(R, da + 12 * sa)
+    points = {lo + (hi - lo) * k / 48 for k in range(49)}
+    if db < R:
+        cut = mpmath.sqrt((R - db) * (R + db))
+        points |= {x for x in (cut, -cut) if lo < x < hi}
+    return mpmath.quad(f, sorted(points))
+
+
+def test_interior_chord_cases_are_taken_by_two_gauss_hermite_rules():
+    """Where the chord's weight φ_a is centred at least 9 σ_a inside both chord ends and D
+    has no cliff near its mean (papf.planning.chords.interior), p = E[D(h(T))] is taken by
+    Gauss–Hermite rules of 10 and 16 nodes when they agree (chords.by_hermite, 2026-12-24),
+    without the mode's search and the window. On the chord cases of another seed: a
+    quarter of the elongated and accuracy-domain cases and most tracked ones are interior;
+    the rules agree on at least 85 % of those (92 % here; the others are mostly tracked
+    beliefs whose D falls steeply across the weight) and the chord rule returns their
+    value; where p ≤
+    0.99 (the value the general method returns, and q = 1 − p from it) it is the window
+    rules' value within 1e-11, and q within 1e-10; p is within 1e-12 of 40-digit mpmath on
+    a sample. The cliff case of the test above is not interior, and a D that falls by
+    orders of magnitude across the weight makes the rules disagree."""
+    import numba
+
+    from papf.planning import chords
+
+    @numba.njit
+    def both(cases, out):
+        for i in range(cases.shape[0]):
+            R, sa, sb, da, db = cases[i, 0], cases[i, 1], cases[i, 2], cases[i, 3], cases[i, 4]
+            out[i, 0] = chords.interior(R, sa, sb, da, db)
+            out[i, 1], out[i, 2] = chords.by_hermite(R, sa, sb, da, db) if out[i, 0] else (math.nan, 0.0)
+            out[i, 3], out[i, 4] = chords.probability(R, sa, sb, da, db)
+            p, ok, t_mode, t_lo, t_hi, peak = chords.by_trapezoid(R, sa, sb, da, db)
+            if not ok:
+                p, ok = chords.adaptive_on_window(t_mode, t_lo, t_hi, peak, R, sa, sb, da, db)
+            out[i, 5], out[i, 6] = p, ok
+
+    cases = _chord_cases(np.random.default_rng(1227), 4000)
+    out = np.empty((len(cases), 7))
+    both(cases, out)
+    interior, agreed = out[:, 0] > 0, out[:, 2] > 0
+    assert interior.sum() >= 0.3 * len(cases) and agreed.sum() >= 0.85 * interior.sum()
+    assert out[:, 4].all() and out[:, 6].all()
+    np.testing.assert_array_equal(out[agreed, 3], out[agreed, 1])  # the rule's value is returned
+    p, window_p = out[agreed, 1], out[agreed, 5]
+    returned = window_p <= 0.99
+    assert returned.sum() >= 1000
+    assert np.max(np.abs(p[returned] / window_p[returned] - 1)) <= 1e-11
+    assert np.max(np.abs(p[returned] - window_p[returned]) / (1 - window_p[returned])) <= 1e-10
+    for i in np.random.default_rng(1228).choice(np.flatnonzero(agreed), size=16, replace=False):
+        assert abs(out[i, 1] / _mp_chord_probability(*cases[i]) - 1) <= 1e-12, cases[i]
+    cliff = (3462.616415206706, 0.48804797472721295, 0.8419266367985653, 3454.157322335982, 196.34673496287792)
+    assert not chords.interior(*cliff)
+    # the mean's projection 20 σ_b beyond the chords: D falls from e^{-200} by e^{-9} across ±3 σ_a
+    far = (50.0, 1.0, 2.0, 0.0, 90.0)
+    assert chords.interior(*far) and not chords.by_hermite(*far)[1]
+    p_far, ok = chords.probability(*far)
+    assert ok and p_far == pytest.approx(float(_mp_chord_probability(*far)), rel=1e-12, abs=0.0)
