@@ -307,10 +307,67 @@ def _q_only(m, c, r):
     return shortcut
 
 
+def _q_from_chords(m, c, r):
+    """Which cases of a flat batch have p > 0.99 with q = 1 − p certified from the chords'
+    Gauss–Hermite value (papf.planning.general.complement_from_chords)."""
+    from papf.planning import general
+
+    out = np.zeros(len(r), bool)
+    for i in range(len(r)):
+        _, R, sa, sb, _, _, da, db, _, edge = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1],
+                                                                    c[i, 1, 1], r[i])
+        out[i] = edge < 0.0 and general.complement_from_chords(R, sa, sb, da, db)[1]
+    return out
+
+
+def q_from_chords_beside_circle(label, mu, cov, radius):
+    """On the cases of a batch whose q the general method takes (the ray rule does not
+    certify p, p > 0.99): those whose q = 1 − p comes from the chords' Gauss–Hermite value
+    since 2026-12-24, timed beside the circle on the same cases (today's code path before),
+    each a compiled loop, in turn, best of 3; the largest difference of their values."""
+    import numba
+
+    from papf.planning import contour, general, rays
+
+    _, m, c, r = _prepare(mu, cov, radius)
+    out, certified = np.empty(len(r)), np.empty(len(r), bool)
+    rays.probability(m, c, r, False, out, certified)
+    p = probability_of_all(m, c, r, False)
+    needs_q = ~certified & (p > general.COMPLEMENT_FROM) & (np.hypot(m[:, 0], m[:, 1]) < r)
+    band = needs_q & _q_from_chords(m, c, r)
+    frames = np.array([general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1], c[i, 1, 1], r[i])
+                       for i in np.flatnonzero(band)]).reshape(-1, 10)
+    args = tuple(np.ascontiguousarray(frames[:, k]) for k in (1, 2, 3, 6, 7, 8))  # R, σ_a, σ_b, d_a, d_b, gap
+
+    @numba.njit
+    def q_of(R, sa, sb, da, db, gap, circle, out):
+        for i in range(R.shape[0]):
+            if circle:
+                out[i] = contour.complement(R[i], sa[i], sb[i], da[i], db[i], gap[i])[0]
+            else:
+                out[i] = 1.0 - general.complement_from_chords(R[i], sa[i], sb[i], da[i], db[i])[0]
+
+    values = {flag: np.empty(len(args[0])) for flag in (False, True)}
+    seconds = {False: [], True: []}
+    for flag in (False, True):
+        q_of(*(a[:10] for a in args), flag, values[flag][:10])
+    for _ in range(3):
+        for flag in (False, True):
+            start = time.perf_counter()
+            q_of(*args, flag, values[flag])
+            seconds[flag].append(time.perf_counter() - start)
+    n = max(len(args[0]), 1)
+    now, circle = min(seconds[False]) / n * 1e6, min(seconds[True]) / n * 1e6
+    worst = np.max(np.abs(values[False] / values[True] - 1)) if len(args[0]) else 0.0
+    print(f"{label + ', q from the chords':<34s} {band.sum():12,d} of {needs_q.sum():,d} cases that need q: "
+          f"{now:.2f} us a case, around the circle {circle:.2f} us ({circle / now:.2f}x, in turn); values within "
+          f"{worst:.1e}")
+
+
 def _circle_rows(mu, cov, radius):
     """(m, c, r, q_rows, g_rows): a batch flattened, and the cases of it that reach the
     circle: for q where the general method takes it (the ray rule does not certify p, the
-    mean is inside the disk, p > 0.99), for ∇p where the ray rule does not certify the
+    mean is inside the disk, p > 0.99, q not from the chords), for ∇p where the ray rule does not certify the
     gradient (less the far field, the small disk and a mean at the centre)."""
     from papf.planning import general, rays
 
@@ -319,7 +376,7 @@ def _circle_rows(mu, cov, radius):
     rays.probability(m, c, r, False, out, certified)
     p = probability_of_all(m, c, r, False)
     inside = np.hypot(m[:, 0], m[:, 1]) < r
-    q_rows = np.flatnonzero(~certified & inside & (p > general.COMPLEMENT_FROM))
+    q_rows = np.flatnonzero(~certified & inside & (p > general.COMPLEMENT_FROM) & ~_q_from_chords(m, c, r))
     grad, grad_certified = np.empty((len(r), 2)), np.empty(len(r), bool)
     rays.gradient(m, c, r, grad, grad_certified)
     # less the far field, the small disk and the centre, which the general method takes without the circle
@@ -457,6 +514,8 @@ def main(seed: int = 2026):
     chord_rule_stages("tracked regime, the chord rule", *tracked_cases(np.random.default_rng(seed + 1), 20_000))
     general_beside_previous("elongated, the general method", *elongated)
     general_beside_previous("risk-sampling's rollouts, EKF", *risk_sampling_rollout_cases())
+    q_from_chords_beside_circle("elongated", *elongated)
+    q_from_chords_beside_circle("accuracy domain", *domain)
     contour_beside_previous("elongated", *(a[:20_000] for a in elongated))
     contour_beside_previous("accuracy domain", *(a[:20_000] for a in domain))
     circle_setup_beside_previous("elongated", *(a[:20_000] for a in elongated))
@@ -468,6 +527,7 @@ def main(seed: int = 2026):
     three_obstacle_calls("accuracy domain", *(a[:6000] for a in domain))
     tracked = tracked_cases(rng, 20_000)
     general_beside_previous("tracked regime, the general method", *tracked)
+    q_from_chords_beside_circle("tracked regime", *tracked)
     contour_beside_previous("tracked regime", *tracked)
     circle_setup_beside_previous("tracked regime", *tracked)
     before = peak_memory_mib(lambda: None)

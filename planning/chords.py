@@ -377,13 +377,15 @@ def interior(R, sa, sb, da, db):
 
 @numba.njit(cache=True, error_model="numpy")
 def by_hermite(R, sa, sb, da, db):
-    """(p, agreed) for an :func:`interior` case: p = ∫ φ_a(t) D(h(t)) dt = E[D(h(T))] up to
+    """(p, agreed, difference) for an :func:`interior` case: p = ∫ φ_a(t) D(h(t)) dt = E[D(h(T))] up to
     the weight's mass beyond the chord's ends, where D vanishes, by probabilists'
     Gauss–Hermite rules of 10 and 16 nodes centred on d_a with scale σ_a (the chord's
     Gaussian is their weight, so D alone is sampled: 26 evaluations, no mode or window to
     find). Agreed when they agree within the trapezoid rule's tolerance (1e-13, or the
     integrand's rounding noise of R/σ_a ulps) and p is a normal double well above
-    underflow; the 16-node value is returned. A D that varies by orders of magnitude
+    underflow; the 16-node value is returned, with the two rules' difference (the 10-node
+    rule's error, an estimate of the 16-node value's that exceeds it where the rules
+    converge). A D that varies by orders of magnitude
     across the weight (the mean's projection outside the chords) is far from any
     polynomial there, and the rules then disagree."""
     tolerance = max(TRAPEZOID_RTOL, NOISE * R / sa)
@@ -393,7 +395,7 @@ def by_hermite(R, sa, sb, da, db):
     high = 0.0
     for i in range(EXPECTATION_SPLIT, EXPECTATION_X.shape[0]):
         high += EXPECTATION_W[i] * chord_mass(da + sa * EXPECTATION_X[i], R, sb, db)
-    return high, high >= 1e-290 and abs(high - low) <= tolerance * high
+    return high, high >= 1e-290 and abs(high - low) <= tolerance * high, abs(high - low)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -404,7 +406,7 @@ def probability(R, sa, sb, da, db):
     nested trapezoid rule on the window (:func:`by_trapezoid`), and by the adaptive rule
     where that does not certify."""
     if interior(R, sa, sb, da, db):
-        p, agreed = by_hermite(R, sa, sb, da, db)
+        p, agreed, _ = by_hermite(R, sa, sb, da, db)
         if agreed:
             return p, True
     p, ok, t_mode, t_lo, t_hi, peak = by_trapezoid(R, sa, sb, da, db)

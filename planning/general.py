@@ -13,7 +13,9 @@ Each case goes, in order, to the first of these that applies:
    p = πR² N(0; μ, Σ) (1 + R²(|Σ⁻¹μ|² − tr Σ⁻¹)/8) is exact to ~1e−11 relative, in
    logarithms (R down to 1e−300 σ);
 4. otherwise p along minor-axis chords (:mod:`papf.planning.chords`) and, when p > 0.99 (the
-   mean is then inside the disk), q = 1 − p around the circle (:mod:`papf.planning.contour`);
+   mean is then inside the disk), q = 1 − p around the circle (:mod:`papf.planning.contour`),
+   or from the chords' Gauss–Hermite value where its error estimate is within 10⁻¹⁰ of q
+   (:func:`complement_from_chords`);
    where a bound already puts q below 0.0099 (:func:`complement_bound`), q alone, without
    the chord integral whose value would be discarded; the gradient around the circle,
    but where the mean is at the disk's centre: there p(c + δ) = p(c − δ), so ∇p = 0
@@ -50,6 +52,10 @@ SURELY_INSIDE_Q = 0.0099
 # at least √(2·SURELY_INSIDE) σ_major from it, q ≤ e^{−SURELY_INSIDE} = 0.005 (the rule of
 # 2026-12-18, which the bound's far field includes; the tests name that set by it).
 SURELY_INSIDE = math.log(200.0)
+# Where p > COMPLEMENT_FROM, q = 1 − p is taken from the chord rule's Gauss–Hermite value
+# when their error estimate is within this of q, a tenth of the accuracy promised
+# (:func:`complement_from_chords`); around the circle otherwise.
+COMPLEMENT_RTOL = 1e-10
 
 OK, OUTSIDE_DOMAIN, NOT_CONVERGED = 0, 1, 2
 
@@ -114,6 +120,23 @@ def q_only(R, sa, sb, da, db, edge):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def complement_from_chords(R, sa, sb, da, db):
+    """(p, certified): p by the chord rule's Gauss–Hermite rules (:func:`papf.planning.chords.by_hermite`)
+    where q = 1 − p keeps ``COMPLEMENT_RTOL`` of relative accuracy: an interior case whose
+    rules agree, p > ``COMPLEMENT_FROM``, and their difference (the 10-node rule's error,
+    which bounds the 16-node value's where they converge), or the integrand's rounding noise
+    of R/σ_a ulps of p if larger, within ``COMPLEMENT_RTOL`` of 1 − p. (1 − p itself is
+    exact: p > 1/2.) An elongated belief well inside the disk, its circle 2–3 σ_major away
+    along its major axis, is such a case with q from about 10⁻⁴ to 10⁻²: 26 evaluations of
+    error functions where the circle takes its critical points, windows and two rules."""
+    if not chords.interior(R, sa, sb, da, db):
+        return math.nan, False
+    p, agreed, difference = chords.by_hermite(R, sa, sb, da, db)
+    error = max(difference, chords.NOISE * (R / sa) * p)
+    return p, agreed and p > COMPLEMENT_FROM and error <= COMPLEMENT_RTOL * (1.0 - p)
+
+
+@numba.njit(cache=True, error_model="numpy")
 def probability_case(mx, my, sxx, sxy, syy, R):
     """(p, q, status) of one validated case."""
     k, R, sa, sb, uax, uay, da, db, gap, edge = _scaled_frame(mx, my, sxx, sxy, syy, R)
@@ -129,8 +152,12 @@ def probability_case(mx, my, sxx, sxy, syy, R):
     if not surely_inside:
         p, ok = chords.probability(R, sa, sb, da, db)
     if surely_inside or p > COMPLEMENT_FROM:
-        q, ok = contour.complement(R, sa, sb, da, db, gap)
-        p = 1.0 - q
+        p_chords, by_chords = complement_from_chords(R, sa, sb, da, db)
+        if by_chords:
+            p, q, ok = p_chords, 1.0 - p_chords, True
+        else:
+            q, ok = contour.complement(R, sa, sb, da, db, gap)
+            p = 1.0 - q
     else:
         q = 1.0 - p
     if not (ok and math.isfinite(p) and math.isfinite(q)):  # never a silent NaN

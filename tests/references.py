@@ -755,7 +755,7 @@ def _previous_general_kernel():
                 out[i] = math.exp(general._log_base(R, sa, sb, da, db)) * (1.0 + RR * (g2 - trace) / 8.0)
                 continue
             p, ok = chords.probability(R, sa, sb, da, db)
-            if p > general.COMPLEMENT_FROM:
+            if p > general.COMPLEMENT_FROM and not general.complement_from_chords(R, sa, sb, da, db)[1]:
                 q, ok = contour.complement(R, sa, sb, da, db, gap)
                 p = 1.0 - q
             out[i] = min(max(p, 0.0), 1.0) if ok else math.nan
@@ -767,7 +767,9 @@ def _previous_general_kernel():
 def previous_general_probability(mu, cov, radius):
     """p of eq. (12) for a flat batch (n, 2), (n, 2, 2), (n,) by the general method as it
     was before it went straight to q where a bound puts p above 0.995: the chord integral
-    for p first, always, then q around the circle when p > 0.99 (the peer of
+    for p first, always, then q around the circle when p > 0.99 but where q = 1 − p from the
+    chords' Gauss–Hermite value is certified (``general.complement_from_chords``, since
+    2026-12-24) (the peer of
     ``papf.planning.general.probability_case``'s shortcut: the same values, bit for bit)."""
     return _previous_general_kernel()(np.ascontiguousarray(mu, float), np.ascontiguousarray(cov, float),
                                       np.ascontiguousarray(radius, float), np.empty(len(radius)))

@@ -725,7 +725,7 @@ def test_interior_chord_cases_are_taken_by_two_gauss_hermite_rules():
         for i in range(cases.shape[0]):
             R, sa, sb, da, db = cases[i, 0], cases[i, 1], cases[i, 2], cases[i, 3], cases[i, 4]
             out[i, 0] = chords.interior(R, sa, sb, da, db)
-            out[i, 1], out[i, 2] = chords.by_hermite(R, sa, sb, da, db) if out[i, 0] else (math.nan, 0.0)
+            out[i, 1], out[i, 2], _ = chords.by_hermite(R, sa, sb, da, db) if out[i, 0] else (math.nan, False, 0.0)
             out[i, 3], out[i, 4] = chords.probability(R, sa, sb, da, db)
             p, ok, t_mode, t_lo, t_hi, peak = chords.by_trapezoid(R, sa, sb, da, db)
             if not ok:
@@ -753,3 +753,57 @@ def test_interior_chord_cases_are_taken_by_two_gauss_hermite_rules():
     assert chords.interior(*far) and not chords.by_hermite(*far)[1]
     p_far, ok = chords.probability(*far)
     assert ok and p_far == pytest.approx(float(_mp_chord_probability(*far)), rel=1e-12, abs=0.0)
+
+
+def test_q_is_one_minus_the_chords_gauss_hermite_value_where_its_error_estimate_is_within_1e_10_of_q():
+    """Where p > 0.99 and the chord rule's Gauss–Hermite rules agree on an interior case with
+    a difference (or rounding noise) within 1e-10 of q, the general method takes q = 1 − p
+    from them instead of integrating q around the circle (general.complement_from_chords,
+    2026-12-24). On elongated beliefs inside the disk of another seed, their circle 1.5–4.5
+    σ_major away: hundreds of cases with q from below 1e-4 to 0.0099 take it, and q is the
+    circle's within 1e-11 on every one (both within 1e-9 of 40-digit mpmath on a sample of
+    them, the chords' value within 1e-11); a case whose error estimate is above 1e-10 of q
+    (a smaller q) still goes around the circle."""
+    from papf.planning import contour, general
+
+    from references import rotated_covariances
+
+    rng = np.random.default_rng(1229)
+    n = 4000
+    radius = rng.uniform(0.5, 10.0, n)
+    sb = radius / rng.uniform(1.5, 4.5, n)
+    sa = sb / np.sqrt(10 ** rng.uniform(0.5, 4.0, n))
+    cov = rotated_covariances(sa, sb, theta := rng.uniform(0, np.pi, n))
+    along, across = sb * rng.uniform(-1.0, 1.0, n), sa * rng.uniform(-60.0, 60.0, n)
+    major = np.stack([np.cos(theta), np.sin(theta)], axis=-1)
+    minor = np.stack([-np.sin(theta), np.cos(theta)], axis=-1)
+    mu = along[:, None] * major + across[:, None] * minor
+    _, m, c, r = _prepare(mu, cov, radius)
+    q = probability_of_all(m, c, r, True)
+    taken, circle, chords_q, frames = [], [], [], []
+    for i, R, a, b, da, db, gap, edge in _eigenframes(m, c, r):
+        p_chords, by_chords = general.complement_from_chords(R, a, b, da, db)
+        if by_chords:
+            taken.append(i)
+            chords_q.append(1.0 - p_chords)
+            circle.append(contour.complement(R, a, b, da, db, gap)[0])
+            frames.append((R, a, b, da, db))
+    taken, circle, chords_q = np.array(taken), np.array(circle), np.array(chords_q)
+    assert len(taken) >= 300 and q[taken].min() < 1e-4 and q[taken].max() > 0.009
+    np.testing.assert_array_equal(q[taken], chords_q)  # the value returned is 1 − p from the chords
+    assert np.max(np.abs(chords_q / circle - 1)) <= 1e-11
+    for k in np.random.default_rng(1230).choice(len(taken), size=10, replace=False):
+        want = 1 - _mp_chord_probability(*frames[k])
+        assert abs(chords_q[k] / want - 1) <= 1e-11 and abs(circle[k] / want - 1) <= 1e-9, frames[k]
+    # cases the rules agree on for p (within 1e-13 of it) but not for q (q too small against
+    # their error estimate): around the circle
+    declined = 0
+    for i, R, a, b, da, db, gap, edge in _eigenframes(m, c, r):
+        if edge < 0.0 and general.chords.interior(R, a, b, da, db):
+            p_h, agreed, difference = general.chords.by_hermite(R, a, b, da, db)
+            error = max(difference, general.chords.NOISE * (R / a) * p_h)  # at least the rounding noise
+            if agreed and p_h > 0.99 and error > 1e-10 * (1.0 - p_h):
+                assert not general.complement_from_chords(R, a, b, da, db)[1]
+                assert q[i] == contour.complement(R, a, b, da, db, gap)[0]
+                declined += 1
+    assert declined >= 100
