@@ -148,11 +148,16 @@ def probability_case(mx, my, sxx, sxy, syy, R):
     if small:
         p = math.exp(_log_base(R, sa, sb, da, db)) * (1.0 + RR * (g2 - trace) / 8.0)
         return p, 1.0 - p, OK
-    surely_inside = q_only(R, sa, sb, da, db, edge)
+    bound = complement_bound(R, sa, sb, da, db, edge) if edge < 0.0 else math.inf
+    surely_inside = bound <= SURELY_INSIDE_Q  # q_only
     if not surely_inside:
         p, ok = chords.probability(R, sa, sb, da, db)
     if surely_inside or p > COMPLEMENT_FROM:
-        p_chords, by_chords = complement_from_chords(R, sa, sb, da, db)
+        # the chords' error estimate is at least their rounding noise, R/σ_a ulps of p: a q
+        # bounded below it over COMPLEMENT_RTOL cannot be certified by them
+        by_chords = False
+        if COMPLEMENT_RTOL * bound >= chords.NOISE * (R / sa) * COMPLEMENT_FROM:
+            p_chords, by_chords = complement_from_chords(R, sa, sb, da, db)
         if by_chords:
             p, q, ok = p_chords, 1.0 - p_chords, True
         else:

@@ -763,7 +763,9 @@ def test_q_is_one_minus_the_chords_gauss_hermite_value_where_its_error_estimate_
     σ_major away: hundreds of cases with q from below 1e-4 to 0.0099 take it, and q is the
     circle's within 1e-11 on every one (both within 1e-9 of 40-digit mpmath on a sample of
     them, the chords' value within 1e-11); a case whose error estimate is above 1e-10 of q
-    (a smaller q) still goes around the circle."""
+    (a smaller q) still goes around the circle, and none that the general method does not
+    try, its bound on q being below the chords' noise floor over 1e-10, would have been
+    certified."""
     from papf.planning import contour, general
 
     from references import rotated_covariances
@@ -807,3 +809,13 @@ def test_q_is_one_minus_the_chords_gauss_hermite_value_where_its_error_estimate_
                 assert q[i] == contour.complement(R, a, b, da, db, gap)[0]
                 declined += 1
     assert declined >= 100
+    # where complement_bound puts q below the chords' noise floor over 1e-10, the general
+    # method does not try them (probability_case): no case it skips would have been certified
+    skipped = 0
+    for i, R, a, b, da, db, gap, edge in _eigenframes(m, c, r):
+        if edge < 0.0:
+            bound = general.complement_bound(R, a, b, da, db, edge)
+            if general.COMPLEMENT_RTOL * bound < general.chords.NOISE * (R / a) * general.COMPLEMENT_FROM:
+                assert not general.complement_from_chords(R, a, b, da, db)[1]
+                skipped += 1
+    assert skipped >= 100
