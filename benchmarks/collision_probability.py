@@ -295,16 +295,24 @@ def general_beside_previous(label, mu, cov, radius):
           f"{now:.2f} us a case, the code path before {before:.2f} us ({before / now:.2f}x; the same bits)")
 
 
+def _each_case(m, c, r, test):
+    """``test(R, σ_a, σ_b, d_a, d_b, edge)`` of each case of a flat batch, in its scaled
+    eigenframe (papf.planning.general._scaled_frame), as a boolean array."""
+    from papf.planning import general
+
+    out = np.zeros(len(r), bool)
+    for i in range(len(r)):
+        _, R, sa, sb, _, _, da, db, _, edge = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1],
+                                                                    c[i, 1, 1], r[i])
+        out[i] = test(R, sa, sb, da, db, edge)
+    return out
+
+
 def _q_only(m, c, r):
     """Which cases the general method takes to q at once (papf.planning.general.q_only)."""
     from papf.planning import general
 
-    shortcut = np.zeros(len(r), bool)
-    for i in range(len(r)):
-        _, R, sa, sb, _, _, da, db, _, edge = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1],
-                                                                    c[i, 1, 1], r[i])
-        shortcut[i] = general.q_only(R, sa, sb, da, db, edge)
-    return shortcut
+    return _each_case(m, c, r, general.q_only)
 
 
 def _q_from_chords(m, c, r):
@@ -312,12 +320,8 @@ def _q_from_chords(m, c, r):
     Gauss–Hermite value (papf.planning.general.complement_from_chords)."""
     from papf.planning import general
 
-    out = np.zeros(len(r), bool)
-    for i in range(len(r)):
-        _, R, sa, sb, _, _, da, db, _, edge = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1],
-                                                                    c[i, 1, 1], r[i])
-        out[i] = edge < 0.0 and general.complement_from_chords(R, sa, sb, da, db)[1]
-    return out
+    return _each_case(m, c, r, lambda R, sa, sb, da, db, edge: edge < 0.0 and
+                      general.complement_from_chords(R, sa, sb, da, db)[1])
 
 
 def q_from_chords_beside_circle(label, mu, cov, radius):

@@ -91,17 +91,25 @@ def _ratio(t_minus_da, h, h_minus_db, sa, sb, db, offset):
     ``DIRECT_FROM``, so that no D in the window underflows."""
     if h <= 0.0:
         return 0.0
+    za = t_minus_da / sa
+    d, short = _across(h, h_minus_db, sb, db)
+    if short:
+        return math.exp(-0.5 * za * za - offset + log_chord(h, db, sb, h_minus_db))
+    return d * math.exp(-0.5 * za * za - offset)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _across(h, h_minus_db, sb, db):
+    """(D, short): D(h) = Φ(u) − Φ(l) from error functions (see :func:`_ratio`), and whether
+    the chord is too short against σ_b/|u| for their difference, where ``log_chord`` is to
+    be used instead."""
     u = h_minus_db / sb
     v = (h + abs(db)) / sb  # −l
-    za = t_minus_da / sa
     if u > 0.0:
-        d = 0.5 * (math.erf(u * _SQRT_HALF) + math.erf(v * _SQRT_HALF))
-    else:
-        big = math.erfc(-u * _SQRT_HALF)
-        d = 0.5 * (big - math.erfc(v * _SQRT_HALF))
-        if d < SHORT * big:
-            return math.exp(-0.5 * za * za - offset + log_chord(h, db, sb, h_minus_db))
-    return d * math.exp(-0.5 * za * za - offset)
+        return 0.5 * (math.erf(u * _SQRT_HALF) + math.erf(v * _SQRT_HALF)), False
+    big = math.erfc(-u * _SQRT_HALF)
+    d = 0.5 * (big - math.erfc(v * _SQRT_HALF))
+    return d, d < SHORT * big
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -343,15 +351,8 @@ def chord_mass(t, R, sb, db):
     h = math.sqrt((R - t) * (R + t))
     adb = abs(db)
     h_minus_db = ((R - adb) * (R + adb) - t * t) / (h + adb)
-    u = h_minus_db / sb
-    v = (h + adb) / sb
-    if u > 0.0:
-        return 0.5 * (math.erf(u * _SQRT_HALF) + math.erf(v * _SQRT_HALF))
-    big = math.erfc(-u * _SQRT_HALF)
-    d = 0.5 * (big - math.erfc(v * _SQRT_HALF))
-    if d < SHORT * big:
-        return math.exp(log_chord(h, db, sb, h_minus_db))
-    return d
+    d, short = _across(h, h_minus_db, sb, db)
+    return math.exp(log_chord(h, db, sb, h_minus_db)) if short else d
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -405,14 +406,22 @@ def probability(R, sa, sb, da, db):
     by :func:`by_hermite` where its rules agree; otherwise, or where they do not, by the
     nested trapezoid rule on the window (:func:`by_trapezoid`), and by the adaptive rule
     where that does not certify."""
+    p, ok, _ = probability_and_difference(R, sa, sb, da, db)
+    return p, ok
+
+
+@numba.njit(cache=True, error_model="numpy")
+def probability_and_difference(R, sa, sb, da, db):
+    """(p, converged, difference) of :func:`probability`: ``difference`` is the Gauss–Hermite
+    rules' (:func:`by_hermite`) where they took the case, inf where the window's rules did."""
     if interior(R, sa, sb, da, db):
-        p, agreed, _ = by_hermite(R, sa, sb, da, db)
+        p, agreed, difference = by_hermite(R, sa, sb, da, db)
         if agreed:
-            return p, True
+            return p, True, difference
     p, ok, t_mode, t_lo, t_hi, peak = by_trapezoid(R, sa, sb, da, db)
-    if ok:
-        return p, True
-    return adaptive_on_window(t_mode, t_lo, t_hi, peak, R, sa, sb, da, db)
+    if not ok:
+        p, ok = adaptive_on_window(t_mode, t_lo, t_hi, peak, R, sa, sb, da, db)
+    return p, ok, math.inf
 
 
 @numba.njit(cache=True, error_model="numpy")

@@ -132,8 +132,15 @@ def complement_from_chords(R, sa, sb, da, db):
     if not chords.interior(R, sa, sb, da, db):
         return math.nan, False
     p, agreed, difference = chords.by_hermite(R, sa, sb, da, db)
+    return p, agreed and complement_certified(p, difference, R, sa)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def complement_certified(p, difference, R, sa):
+    """Whether q = 1 − p keeps ``COMPLEMENT_RTOL`` given the Gauss–Hermite rules' difference
+    (inf where they did not take p): see :func:`complement_from_chords`."""
     error = max(difference, chords.NOISE * (R / sa) * p)
-    return p, agreed and p > COMPLEMENT_FROM and error <= COMPLEMENT_RTOL * (1.0 - p)
+    return p > COMPLEMENT_FROM and error <= COMPLEMENT_RTOL * (1.0 - p)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -151,13 +158,15 @@ def probability_case(mx, my, sxx, sxy, syy, R):
     bound = complement_bound(R, sa, sb, da, db, edge) if edge < 0.0 else math.inf
     surely_inside = bound <= SURELY_INSIDE_Q  # q_only
     if not surely_inside:
-        p, ok = chords.probability(R, sa, sb, da, db)
+        p, ok, difference = chords.probability_and_difference(R, sa, sb, da, db)
     if surely_inside or p > COMPLEMENT_FROM:
-        # the chords' error estimate is at least their rounding noise, R/σ_a ulps of p: a q
-        # bounded below it over COMPLEMENT_RTOL cannot be certified by them
-        by_chords = False
-        if COMPLEMENT_RTOL * bound >= chords.NOISE * (R / sa) * COMPLEMENT_FROM:
+        if not surely_inside:  # the chords' value is at hand, and their difference
+            p_chords, by_chords = p, ok and complement_certified(p, difference, R, sa)
+        elif COMPLEMENT_RTOL * bound >= chords.NOISE * (R / sa) * COMPLEMENT_FROM:
             p_chords, by_chords = complement_from_chords(R, sa, sb, da, db)
+        else:  # their error estimate is at least their rounding noise, R/σ_a ulps of p: a q
+            # bounded below it over COMPLEMENT_RTOL cannot be certified by them
+            p_chords, by_chords = math.nan, False
         if by_chords:
             p, q, ok = p_chords, 1.0 - p_chords, True
         else:
