@@ -194,18 +194,25 @@ def _risk_gradient_kernel(mu, cov, r, p, q, grad):
     return -1, 0, -1
 
 
+# Float arrays in native byte order have this dtype object itself (NumPy caches the builtin
+# dtypes): comparing by identity is a fifth of the time of ``dtype == float``. An equal dtype
+# that is another object only sends the call down the general path, to the same values.
+_F64 = np.dtype(np.float64)
+
+
 def _planner_batch(mu_rel, cov, radius) -> bool:
     """Whether the arguments are the planner's call: (n, 2) and (n, 2, 2) float arrays and one radius."""
-    return (isinstance(mu_rel, np.ndarray) and isinstance(cov, np.ndarray) and mu_rel.ndim == 2
-            and mu_rel.shape[1] == 2 and cov.shape == (mu_rel.shape[0], 2, 2) and np.isscalar(radius)
-            and mu_rel.dtype == float and cov.dtype == float)
+    return (isinstance(mu_rel, np.ndarray) and isinstance(cov, np.ndarray) and mu_rel.dtype is _F64
+            and cov.dtype is _F64 and mu_rel.ndim == 2 and mu_rel.shape[1] == 2
+            and cov.shape == (mu_rel.shape[0], 2, 2) and np.isscalar(radius))
 
 
 def _flat_batch(mu_rel, cov, radius) -> bool:
     """Whether the arguments are a flat batch: the planner's call, or one with an (n,) float
     array of radii."""
-    if isinstance(radius, np.ndarray) and radius.dtype == float and radius.shape == np.shape(mu_rel)[:1]:
-        return _planner_batch(mu_rel, cov, 1.0)
+    if isinstance(radius, np.ndarray):
+        return (radius.dtype is _F64 and radius.ndim == 1 and isinstance(mu_rel, np.ndarray)
+                and mu_rel.ndim >= 1 and radius.shape[0] == mu_rel.shape[0] and _planner_batch(mu_rel, cov, 1.0))
     return _planner_batch(mu_rel, cov, radius)
 
 

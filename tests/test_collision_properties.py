@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from papf.planning import collision_probability, collision_probability_gradient
 from papf.planning.general import gradient_of_all
 from papf.planning.collision import _prepare
-from references import random_cases
+from references import random_cases, rotated_covariances
 
 
 def finite_difference_gradient(mu, cov, radius, h=1e-5):
@@ -200,3 +200,32 @@ def test_a_flat_batch_names_each_defect_as_its_checks_did(radius_kind):
         assert str(now.value) == str(before.value), (which, where)
     got = collision_probability(good_mu, good_cov, 1.0)
     assert np.array_equal(got, _probability(*_prepare(good_mu, good_cov, 1.0)[1:], False))
+
+
+def test_inputs_outside_the_flat_batch_dispatch_give_the_flat_batchs_values():
+    # the flat batch is recognised by dtype identity (papf.planning.collision._F64); a
+    # float64 array of the other byte order, a field of a structured array, float32 inputs
+    # and lists take the general path, and must give the same values and the same errors
+    from papf.planning import collision
+
+    rng = np.random.default_rng(8)
+    mu = rng.normal(0.0, 3.0, (6, 2))
+    cov = rotated_covariances(rng.uniform(0.3, 1.0, 6), rng.uniform(1.0, 3.0, 6), rng.uniform(0, np.pi, 6))
+    radius = rng.uniform(0.5, 4.0, 6)
+    assert collision._flat_batch(mu, cov, radius) and collision._flat_batch(mu, cov, 2.0)
+    want = collision_probability(mu, cov, radius)
+    swapped = mu.astype(mu.dtype.newbyteorder()), cov.astype(cov.dtype.newbyteorder()), radius.astype(radius.dtype.newbyteorder())
+    assert not collision._flat_batch(*swapped)
+    assert np.array_equal(collision_probability(*swapped), want)
+    fields = np.zeros(6, dtype=[("r", "f8"), ("k", "i4")])
+    fields["r"] = radius
+    assert np.array_equal(collision_probability(mu, cov, fields["r"]), want)
+    assert np.array_equal(collision_probability(mu.tolist(), cov.tolist(), radius.tolist()), want)
+    assert np.allclose(collision_probability(mu.astype(np.float32), cov.astype(np.float32), radius), want, rtol=1e-5)
+    bad = swapped[2].copy()
+    bad[3] = -1.0
+    with pytest.raises(ValueError, match="radius must be positive") as general_path:
+        collision_probability(swapped[0], swapped[1], bad)
+    with pytest.raises(ValueError) as flat_path:
+        collision_probability(mu, cov, np.where(np.arange(6) == 3, -1.0, radius))
+    assert str(general_path.value) == str(flat_path.value)
