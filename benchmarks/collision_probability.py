@@ -139,6 +139,57 @@ def split_by_method(label, mu, cov, radius):
           f"the rest by the general method at {per_case['general method'] * 1e6:.2f} us a case")
 
 
+def inside_by_hermite_beside_disk(label, mu, cov, radius):
+    """The ray rule's cases with the mean inside the disk and condition number at least
+    rays.HERMITE_CONDITION whose p the chord rule's Gauss–Hermite rules take
+    (general.interior_probability), timed beside the ray rule's own angular sum on the same
+    cases (the code path before 2026-12-24), in turn, best of 3, with the largest
+    difference of their values; one compiled loop each."""
+    import math
+
+    import numba
+
+    from papf.planning import general, rays
+
+    @numba.njit
+    def by_hermite(m, c, r, out):
+        for i in range(r.shape[0]):
+            out[i] = general.interior_probability(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1], c[i, 1, 1], r[i])[0]
+
+    @numba.njit
+    def by_disk(m, c, r, out):
+        for i in range(r.shape[0]):
+            sxx, sxy, syy = c[i, 0, 0], c[i, 0, 1], c[i, 1, 1]
+            mm, k00, k01, k11 = rays._frame(m[i, 0], m[i, 1], sxx, sxy, syy, True)
+            out[i] = rays._disk(r[i], mm, k00, k01, k11, False)[0] / (2.0 * math.pi * math.sqrt(sxx * syy - sxy * sxy))
+
+    _, m, c, r = _prepare(mu, cov, radius)
+    out, certified = np.empty(len(r)), np.empty(len(r), bool)
+    rays.probability(m, c, r, False, out, certified)
+    lam_max = 0.5 * (c[:, 0, 0] + c[:, 1, 1]) + np.hypot(0.5 * (c[:, 0, 0] - c[:, 1, 1]), c[:, 0, 1])
+    det = c[:, 0, 0] * c[:, 1, 1] - c[:, 0, 1] ** 2
+    gap = np.hypot(m[:, 0], m[:, 1]) - r
+    candidates = np.flatnonzero(certified & (gap < 0) & (gap * gap <= 2.0 * lam_max * rays.FAR_EXPONENT)
+                                & (lam_max**2 >= rays.HERMITE_CONDITION * det))
+    taken = np.array([i for i in candidates
+                      if general.interior_probability(*m[i], c[i, 0, 0], c[i, 0, 1], c[i, 1, 1], r[i])[1]], dtype=int)
+    args = tuple(np.ascontiguousarray(a[taken]) for a in (m, c, r))
+    now, before = np.empty(len(taken)), np.empty(len(taken))
+    seconds = {True: [], False: []}
+    for flag, fn, res in ((True, by_hermite, now), (False, by_disk, before)):
+        fn(*(a[:5] for a in args), res[:5])
+    for _ in range(3):
+        for flag, fn, res in ((True, by_hermite, now), (False, by_disk, before)):
+            start = time.perf_counter()
+            fn(*args, res)
+            seconds[flag].append(time.perf_counter() - start)
+    t_now, t_before = (min(seconds[f]) / max(len(taken), 1) * 1e6 for f in (True, False))
+    print(f"{label + ', mean inside':<34s} {len(taken) / len(r):12.1%} of the batch (the ray rule's, condition >= "
+          f"{rays.HERMITE_CONDITION:g}) by the Gauss-Hermite rules: {t_now:.2f} us a case, the ray rule's sum on them "
+          f"{t_before:.2f} us: {t_before / t_now:.2f}x (best of 3 in turn); values within "
+          f"{np.max(np.abs(now / before - 1)):.1e}")
+
+
 def chord_rule_stages(label, mu, cov, radius):
     """On the cases of a batch that take the chord rule (not certified by the ray rule, not
     in the far field): the interior cases its Gauss–Hermite rules take, beside the
@@ -513,6 +564,8 @@ def main(seed: int = 2026):
     beside_peers("accuracy domain (hard cases)", *domain)
     split_by_method("elongated, by method", *elongated)
     split_by_method("accuracy domain, by method", *domain)
+    inside_by_hermite_beside_disk("elongated, the ray rule", *elongated)
+    inside_by_hermite_beside_disk("accuracy domain, the ray rule", *domain)
     chord_rule_stages("elongated, the chord rule's stages", *elongated)
     chord_rule_stages("accuracy domain, the chord rule", *domain)
     chord_rule_stages("tracked regime, the chord rule", *tracked_cases(np.random.default_rng(seed + 1), 20_000))

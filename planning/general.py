@@ -136,6 +136,22 @@ def complement_from_chords(R, sa, sb, da, db):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def interior_probability(mx, my, sxx, sxy, syy, R):
+    """(p, taken) of one validated case by the chord rule's Gauss–Hermite rules alone
+    (:func:`papf.planning.chords.by_hermite`): taken where the case is :func:`chords.interior`
+    (the mean at least ``chords.INTERIOR`` σ_minor inside both chord ends, no cliff of D near
+    it) and the two rules agree, to the chord rule's 1e-13. The ray rule asks for it for an
+    elongated belief whose mean is inside the disk (:data:`papf.planning.rays.HERMITE_CONDITION`),
+    where its own periodic rule needs 130 to 290 nodes on average and these rules 26
+    evaluations of D."""
+    k, R, sa, sb, uax, uay, da, db, gap, edge = _scaled_frame(mx, my, sxx, sxy, syy, R)
+    if not chords.interior(R, sa, sb, da, db):
+        return math.nan, False
+    p, agreed, _ = chords.by_hermite(R, sa, sb, da, db)
+    return p, agreed
+
+
+@numba.njit(cache=True, error_model="numpy")
 def complement_certified(p, difference, R, sa):
     """Whether q = 1 − p keeps ``COMPLEMENT_RTOL`` given the Gauss–Hermite rules' difference
     (inf where they did not take p): see :func:`complement_from_chords`."""

@@ -11,7 +11,10 @@ no error function. What is left is an integral over the ray's angle:
   integrand vanishes like cos²φ at the tangent rays φ = ±π/2, and its analytic
   continuation obeys f(π − φ) = f(φ) (r₁ and r₂ swap roles), so it is half of a periodic
   analytic integral;
-* mean inside the disk (``_disk``): every ray leaves once, at r₂; periodic in angle.
+* mean inside the disk (``_disk``): every ray leaves once, at r₂; periodic in angle. For
+  p (not q) of a belief elongated beyond ``HERMITE_CONDITION``, the chord rule's
+  Gauss–Hermite rules are tried first (:func:`papf.planning.general.interior_probability`),
+  which take a mean well inside the chords at a fraction of this rule's nodes there.
 
 Periodic analytic integrands make the trapezoid rule converge geometrically, and the rules
 with half and a quarter of the nodes (nested, so free) measure the rate: a case is
@@ -31,6 +34,8 @@ import math
 
 import numba
 import numpy as np
+
+from papf.planning import general
 
 # Largest condition number of Σ for which the ray rules are tried; beyond it the
 # integrand can be a needle in angle that a coarse rule might step over.
@@ -63,6 +68,16 @@ MIN_EXPONENT = -700.0
 # the smallest positive double, so the correctly rounded value is exactly 0 (or 1): a
 # tracker's tight Σ seen from far away needs no integral at all.
 FAR_EXPONENT = 750.0
+
+# From this condition number up, p (not q) of a mean inside the disk is first offered to the
+# chord rule's Gauss–Hermite rules (:func:`papf.planning.general.interior_probability`):
+# 26 evaluations of the chord's error functions, where ``_disk`` needs 130 nodes on average
+# at condition 4–10 and 290 at 20–50 (its angular integrand has poles 1/√cond from the
+# real axis, where eᵀΣ⁻¹e vanishes); below it ``_disk`` needs about 70, no more than those
+# rules cost. q keeps ``_disk``'s direct sum, so that a caller's p and q of one case stay
+# two sums of the same rule only below this condition number (p + q = 1 to rounding);
+# above it they agree to the rules' 1e-13.
+HERMITE_CONDITION = 4.0
 
 _ANGLES = 2.0 * np.pi * np.arange(MAX_NODES) / MAX_NODES
 _COS = np.cos(_ANGLES)
@@ -228,6 +243,12 @@ def probability(mu, cov, radius, complement, out, certified):
         m, k00, k01, k11 = _frame(mx, my, sxx, sxy, syy, inside)
         norm = 1.0 / (_TWO_PI * math.sqrt(det))
         if inside:
+            if not complement and lam_max * lam_max >= HERMITE_CONDITION * det:
+                value, taken = general.interior_probability(mx, my, sxx, sxy, syy, R)
+                if taken:
+                    out[i] = min(max(value, 0.0), 1.0)
+                    certified[i] = True
+                    continue
             value, ok = _disk(R, m, k00, k01, k11, complement)
             value *= norm
         else:

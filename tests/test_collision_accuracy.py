@@ -819,3 +819,54 @@ def test_q_is_one_minus_the_chords_gauss_hermite_value_where_its_error_estimate_
                 assert not general.complement_from_chords(R, a, b, da, db)[1]
                 skipped += 1
     assert skipped >= 100
+
+
+def test_an_elongated_belief_inside_the_disk_is_taken_by_the_chords_gauss_hermite_rules_in_the_ray_rule():
+    """The ray rule's p (not q) of a mean inside the disk, condition number at least
+    rays.HERMITE_CONDITION (4), is first offered to the chord rule's Gauss–Hermite rules
+    (general.interior_probability, 2026-12-24), where its own angular rule needs 130–290
+    nodes. On elongated cases of another seed: hundreds are taken, each the rules' value
+    exactly, within 1e-11 of the ray rule's own sum and within 1e-12 of 40-digit mpmath on
+    a sample; q keeps the ray rule's sum, and so does p below that condition number."""
+    import numba
+
+    from references import elongated_cases
+
+    from papf.planning import general, rays
+
+    @numba.njit
+    def disk_rule(m, c, r, complement, out):  # the ray rule's own sum for a mean inside
+        for i in range(r.shape[0]):
+            sxx, sxy, syy = c[i, 0, 0], c[i, 0, 1], c[i, 1, 1]
+            mm, k00, k01, k11 = rays._frame(m[i, 0], m[i, 1], sxx, sxy, syy, True)
+            value, ok = rays._disk(r[i], mm, k00, k01, k11, complement)
+            norm = 1.0 / (2.0 * math.pi * math.sqrt(sxx * syy - sxy * sxy))  # as rays.probability forms it
+            out[i] = min(max(value * norm, 0.0), 1.0) if ok else math.nan
+
+    _, m, c, r = _prepare(*elongated_cases(np.random.default_rng(1229), 20_000, max_condition=50.0))
+    p, p_ok = np.empty(len(r)), np.empty(len(r), bool)
+    q, q_ok = np.empty(len(r)), np.empty(len(r), bool)
+    rays.probability(m, c, r, False, p, p_ok)
+    rays.probability(m, c, r, True, q, q_ok)
+    lam_max = 0.5 * (c[:, 0, 0] + c[:, 1, 1]) + np.hypot(0.5 * (c[:, 0, 0] - c[:, 1, 1]), c[:, 0, 1])
+    det = c[:, 0, 0] * c[:, 1, 1] - c[:, 0, 1] ** 2
+    gap = np.hypot(m[:, 0], m[:, 1]) - r
+    inside = p_ok & q_ok & (gap < 0) & (gap * gap <= 2.0 * lam_max * rays.FAR_EXPONENT)
+    hermite = np.zeros((len(r), 2))
+    for i in np.flatnonzero(inside):
+        hermite[i] = general.interior_probability(*m[i], c[i, 0, 0], c[i, 0, 1], c[i, 1, 1], r[i])
+    elongated = inside & (lam_max**2 >= rays.HERMITE_CONDITION * det)
+    taken = elongated & (hermite[:, 1] > 0)
+    assert taken.sum() >= 500
+    np.testing.assert_array_equal(p[taken], np.minimum(hermite[taken, 0], 1.0))  # (a sum of weights may round above 1)
+    own_p, own_q = np.empty(len(r)), np.empty(len(r))
+    disk_rule(m, c, r, False, own_p)
+    disk_rule(m, c, r, True, own_q)
+    assert np.max(np.abs(p[taken] / own_p[taken] - 1)) <= 1e-11
+    np.testing.assert_array_equal(q[inside], own_q[inside])  # q: the ray rule's own sum
+    round_ = inside & ~elongated
+    assert round_.sum() >= 500
+    np.testing.assert_array_equal(p[round_], own_p[round_])
+    for i in np.random.default_rng(1230).choice(np.flatnonzero(taken), size=6, replace=False):
+        _, R, sa, sb, _, _, da, db, _, _ = general._scaled_frame(*m[i], c[i, 0, 0], c[i, 0, 1], c[i, 1, 1], r[i])
+        assert abs(p[i] / _mp_chord_probability(R, sa, sb, da, db) - 1) <= 1e-12, i
