@@ -190,6 +190,50 @@ def inside_by_hermite_beside_disk(label, mu, cov, radius):
           f"{np.max(np.abs(now / before - 1)):.1e}")
 
 
+def chord_offsets_beside_half_angles(label, mu, cov, radius):
+    """The chord offsets (t − d_a, h, h − |d_b|) at the nodes of the window's 40-interval
+    rule of each chord case, from one sine and one cosine (integrands.chord_offsets, today)
+    beside the half-angle form before 2026-12-24 (tests/references.py), a compiled loop
+    each, in turn, best of 3; and the nested trapezoid rule's part of a case beside it (the
+    stages row above) is where they are spent."""
+    import math
+
+    import numba
+    from references import half_angle_chord_offsets
+
+    from papf.planning import chords
+    from papf.planning.integrands import chord_offsets
+
+    before_offsets = half_angle_chord_offsets()
+
+    def make(offsets):
+        @numba.njit(error_model="numpy")
+        def loop(R, sa, sb, da, db, nodes):
+            total = 0.0
+            for i in range(R.shape[0]):
+                lo, hi = chords.bracket(R[i], da[i])
+                a, b = math.asin(lo / R[i]) - 0.5, math.asin(hi / R[i]) + 0.5
+                for k in range(nodes + 1):
+                    x, y, z = offsets(a + (b - a) * k / nodes, R[i], da[i], db[i])
+                    total += x + y + z
+            return total
+        return loop
+
+    now, before = make(chord_offsets), make(before_offsets)
+    args = chord_cases(mu, cov, radius)
+    seconds = {0: [], 1: []}
+    for loop in (now, before):
+        loop(*(a[:5] for a in args), 40)
+    for _ in range(3):
+        for key, loop in ((0, now), (1, before)):
+            start = time.perf_counter()
+            loop(*args, 40)
+            seconds[key].append(time.perf_counter() - start)
+    per_node = [min(seconds[k]) / (len(args[0]) * 41) * 1e9 for k in (0, 1)]
+    print(f"{label + ', chord offsets':<34s} {per_node[0]:12.1f} ns a node from one sine and one cosine, "
+          f"{per_node[1]:.1f} ns from the half-angle sines before: {per_node[1] / per_node[0]:.2f}x (best of 3 in turn)")
+
+
 def chord_rule_stages(label, mu, cov, radius):
     """On the cases of a batch that take the chord rule (not certified by the ray rule, not
     in the far field): the interior cases its Gauss–Hermite rules take, beside the
@@ -567,6 +611,7 @@ def main(seed: int = 2026):
     inside_by_hermite_beside_disk("elongated, the ray rule", *elongated)
     inside_by_hermite_beside_disk("accuracy domain, the ray rule", *domain)
     chord_rule_stages("elongated, the chord rule's stages", *elongated)
+    chord_offsets_beside_half_angles("elongated", *elongated)
     chord_rule_stages("accuracy domain, the chord rule", *domain)
     chord_rule_stages("tracked regime, the chord rule", *tracked_cases(np.random.default_rng(seed + 1), 20_000))
     general_beside_previous("elongated, the general method", *elongated)

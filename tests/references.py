@@ -773,3 +773,28 @@ def previous_general_probability(mu, cov, radius):
     ``papf.planning.general.probability_case``'s shortcut: the same values, bit for bit)."""
     return _previous_general_kernel()(np.ascontiguousarray(mu, float), np.ascontiguousarray(cov, float),
                                       np.ascontiguousarray(radius, float), np.empty(len(radius)))
+
+
+def half_angle_chord_offsets():
+    """papf.planning.integrands.chord_offsets as it was before 2026-12-24, compiled: R − t
+    and R − h from the half-angle sines 2R sin²((π/2 ∓ s)/2) and 2R sin²(s/2) (three sines
+    and a cosine a node). The peer of today's one-sine-one-cosine form in the test of its
+    digits and in the benchmark's row of its cost."""
+    import math
+
+    import numba
+
+    @numba.njit(error_model="numpy")
+    def offsets(s, R, da, db):
+        h = R * math.cos(s)
+        if da >= 0.0:
+            r = math.sin(0.5 * (0.5 * math.pi - s))
+            t_minus_da = (R - da) - 2.0 * R * r * r
+        else:
+            r = math.sin(0.5 * (0.5 * math.pi + s))
+            t_minus_da = 2.0 * R * r * r - (R + da)
+        r = math.sin(0.5 * s)
+        h_minus_db = (R - abs(db)) - 2.0 * R * r * r
+        return t_minus_da, h, h_minus_db
+
+    return offsets

@@ -870,3 +870,41 @@ def test_an_elongated_belief_inside_the_disk_is_taken_by_the_chords_gauss_hermit
     for i in np.random.default_rng(1230).choice(np.flatnonzero(taken), size=6, replace=False):
         _, R, sa, sb, _, _, da, db, _, _ = general._scaled_frame(*m[i], c[i, 0, 0], c[i, 0, 1], c[i, 1, 1], r[i])
         assert abs(p[i] / _mp_chord_probability(R, sa, sb, da, db) - 1) <= 1e-12, i
+
+
+def test_the_chord_offsets_from_one_sine_and_one_cosine_keep_the_half_angle_forms_digits():
+    """integrands.chord_offsets forms R − h = R sin² s/(1 + cos s) and R ∓ t = R cos² s/(1 ± sin s)
+    (2026-12-24) instead of the half-angle sines: t − d_a, h and h − |d_b| are within a few
+    ulps of R of the half-angle form's on chords over the whole circle (both are differences
+    of terms of order R, so that is each form's own rounding), and within 4 ulps of R of
+    40-digit mpmath at chord ends where t → ±R and h → 0, where the plain 1 − sin s loses
+    every digit."""
+    from references import half_angle_chord_offsets
+
+    from papf.planning.integrands import chord_offsets
+
+    before = half_angle_chord_offsets()
+    rng = np.random.default_rng(1231)
+    eps = np.finfo(float).eps
+    worst = 0.0
+    for _ in range(20_000):
+        R = 10 ** rng.uniform(-2, 3)
+        s = rng.uniform(-0.5, 0.5) * math.pi
+        da, db = rng.uniform(-1.2, 1.2) * R, rng.uniform(-1.5, 1.5) * R
+        now, then = chord_offsets(s, R, da, db), before(s, R, da, db)
+        worst = max(worst, max(abs(a - b) for a, b in zip(now, then)) / (eps * R))
+    assert worst <= 8.0, worst
+    mpmath.mp.dps = 40
+    for s in (0.5 * math.pi - 1e-9, -0.5 * math.pi + 3e-7, 1e-12, 1.2, -1.5):
+        for R, da, db in ((3.0, 2.9999, 0.2), (3.0, -2.9999999, 2.99), (50.0, 0.0, 49.9)):
+            x = mpmath.mpf(s)
+            want = (R * mpmath.sin(x) - da, R * mpmath.cos(x), R * mpmath.cos(x) - abs(db))
+            got = chord_offsets(s, R, da, db)
+            for g, w in zip(got, want):
+                assert abs(g - float(w)) <= 4 * eps * R, (s, R, da, db, g, w)
+    # near a chord end the offsets are R(π/2 − s)²/2 and R(π/2 − s), a few ulps of themselves
+    s = 0.5 * math.pi - 1e-6
+    t_minus_da, h, _ = chord_offsets(s, 1.0, 1.0, 0.0)
+    x = mpmath.mpf(s)
+    assert abs(t_minus_da / float(mpmath.sin(x) - 1) - 1) <= 1e-14
+    assert abs(h / float(mpmath.cos(x)) - 1) <= 1e-15
