@@ -161,7 +161,8 @@ def inside_by_hermite_beside_disk(label, mu, cov, radius):
         for i in range(r.shape[0]):
             sxx, sxy, syy = c[i, 0, 0], c[i, 0, 1], c[i, 1, 1]
             mm, k00, k01, k11 = rays._frame(m[i, 0], m[i, 1], sxx, sxy, syy, True)
-            out[i] = rays._disk(r[i], mm, k00, k01, k11, False)[0] / (2.0 * math.pi * math.sqrt(sxx * syy - sxy * sxy))
+            value, ok = rays._disk(r[i], mm, k00, k01, k11, False)
+            out[i] = value / (2.0 * math.pi * math.sqrt(sxx * syy - sxy * sxy)) if ok else math.nan
 
     _, m, c, r = _prepare(mu, cov, radius)
     out, certified = np.empty(len(r)), np.empty(len(r), bool)
@@ -184,10 +185,12 @@ def inside_by_hermite_beside_disk(label, mu, cov, radius):
             fn(*args, res)
             seconds[flag].append(time.perf_counter() - start)
     t_now, t_before = (min(seconds[f]) / max(len(taken), 1) * 1e6 for f in (True, False))
+    disk = np.isfinite(before)  # the rest the ray rule did not certify: the general method's, by the same rules
     print(f"{label + ', mean inside':<34s} {len(taken) / len(r):12.1%} of the batch (the ray rule's, condition >= "
           f"{rays.HERMITE_CONDITION:g}) by the Gauss-Hermite rules: {t_now:.2f} us a case, the ray rule's sum on them "
           f"{t_before:.2f} us: {t_before / t_now:.2f}x (best of 3 in turn); values within "
-          f"{np.max(np.abs(now / before - 1)):.1e}")
+          f"{np.max(np.abs(now[disk] / before[disk] - 1)):.1e} where that sum certifies itself "
+          f"({np.sum(~disk)} where it does not, before the general method's)")
 
 
 def chord_offsets_beside_half_angles(label, mu, cov, radius):

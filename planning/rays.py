@@ -50,9 +50,13 @@ MAX_CIRCLE_RATIO = 20.0
 MIN_RADIUS_RATIO = 1e-3
 MIN_SCALE, MAX_SCALE = 1e-100, 1e100
 # Accept a trapezoid sum when its extrapolated error is below RTOL (relative) and its
-# difference from the halved rule below SANITY (see ``_converged``).
+# difference from the halved rule below SANITY (see ``_converged``). SANITY was 1e-9 until
+# 2026-12-24: a coarse rule that is accurate by luck (its error below the next rule's: the
+# aliased Fourier coefficients need not fall monotonically) then passed the next rule off
+# as converged with an error of up to 8.6e-10 (1 in about 10⁵ elongated cases; the case is
+# in tests/test_collision_accuracy.py); held to 1e-10 the rules go on to where they agree.
 RTOL = 1e-11
-SANITY = 1e-9
+SANITY = 1e-10
 SANITY_CIRCLE = 1e-8  # the gradient is wanted to ~1e-9 only
 # Below this a value counts as zero for the acceptance test (p < 1e-12 is not promised
 # relative accuracy; 1e-24 keeps it anyway for a further twelve decades).

@@ -908,3 +908,33 @@ def test_the_chord_offsets_from_one_sine_and_one_cosine_keep_the_half_angle_form
     x = mpmath.mpf(s)
     assert abs(t_minus_da / float(mpmath.sin(x) - 1) - 1) <= 1e-14
     assert abs(h / float(mpmath.cos(x)) - 1) <= 1e-15
+
+
+@pytest.mark.parametrize("mu, cov, radius", [
+    # the mean 1.1 outside the circle (the cone): the 32-node sum within 1.1e-10, the 64-node
+    # one 8.6e-10 off, the 128-node one exact; certified at 64 nodes when SANITY was 1e-9
+    ([-87.10763015718959, -9.505849032345886], [[14.532232457146634, 2.5847775608844072], [2.5847775608844072, 3.907762945368046]],
+     86.52427791185919),
+    # means inside (the disk's sum): 1.0e-10 and 3.1e-11 off at 64 nodes when SANITY was 1e-9
+    ([20.815124157242145, 56.588141014978085], [[20.932525548627517, 3.412297799325819], [3.412297799325819, 4.340569632274266]],
+     70.99815713513583),
+    ([4.7699010276445835, 10.68404491991378], [[3.7164141334145757, -0.5410524159323971], [-0.5410524159323971, 28.350122365218304]],
+     18.134330198484406),
+])
+def test_the_ray_rule_does_not_pass_off_a_coarse_sum_that_is_accurate_by_luck(mu, cov, radius):
+    """Three cases of the benchmark's batches (seeds 2026 and 99) whose trapezoid sums do
+    not converge monotonically: a coarser sum happens to be closer than the next one, whose
+    difference from it then looked like a geometric rate's last step. The ray rule now
+    certifies them only where its sums agree to 1e-10 (rays.SANITY), within 1e-12 of 20-digit
+    mpmath."""
+    from references import mp_major_axis_probability
+
+    from papf.planning import rays
+
+    m, c, r = np.array([mu]), np.array([cov]), np.array([radius])
+    out, certified = np.empty(1), np.empty(1, bool)
+    rays.probability(m, c, r, False, out, certified)
+    want = mp_major_axis_probability(np.array(mu), np.array(cov), radius, dps=20)
+    assert certified[0]
+    assert abs(out[0] / want - 1) <= 1e-12, (out[0], want)
+    assert abs(collision_probability(np.array(mu), np.array(cov), radius) / want - 1) <= 1e-12
