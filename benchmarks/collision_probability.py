@@ -139,6 +139,42 @@ def split_by_method(label, mu, cov, radius):
           f"the rest by the general method at {per_case['general method'] * 1e6:.2f} us a case")
 
 
+def cone_beside_general(label, mu, cov, radius):
+    """The cases the ray rule takes since 2026-12-24, means outside the disk with condition
+    number above rays.MAX_CONDITION (up to MAX_CONE_CONDITION, R ≤ MAX_CONE_RATIO σ_minor),
+    by the ray rule beside the general method on the same cases (the code path before),
+    in turn, best of 3, with the largest difference of their values."""
+    from papf.planning import general, rays
+
+    _, m, c, r = _prepare(mu, cov, radius)
+    out, certified = np.empty(len(r)), np.empty(len(r), bool)
+    rays.probability(m, c, r, False, out, certified)
+    lam_max = 0.5 * (c[:, 0, 0] + c[:, 1, 1]) + np.hypot(0.5 * (c[:, 0, 0] - c[:, 1, 1]), c[:, 0, 1])
+    det = c[:, 0, 0] * c[:, 1, 1] - c[:, 0, 1] ** 2
+    gap = np.hypot(m[:, 0], m[:, 1]) - r
+    rows = np.flatnonzero(certified & (lam_max**2 > rays.MAX_CONDITION * det) & (gap * gap <= 2.0 * lam_max * rays.FAR_EXPONENT))
+    args = tuple(np.ascontiguousarray(a[rows]) for a in (m, c, r))
+    every = np.arange(len(rows))
+    now, before = np.empty(len(rows)), np.empty(len(rows))
+    status, ok = np.zeros(len(rows), dtype=np.int8), np.empty(len(rows), bool)
+    seconds = {0: [], 1: []}
+    rays.probability(*(a[:5] for a in args), False, now[:5], ok[:5])
+    general.probability(*(a[:5] for a in args), False, every[:5], before[:5], status[:5])
+    for _ in range(3):
+        start = time.perf_counter()
+        rays.probability(*args, False, now, ok)
+        seconds[0].append(time.perf_counter() - start)
+        start = time.perf_counter()
+        general.probability(*args, False, every, before, status)
+        seconds[1].append(time.perf_counter() - start)
+    t_now, t_before = (min(seconds[k]) / max(len(rows), 1) * 1e6 for k in (0, 1))
+    keep = before >= 1e-12  # the promised domain; below it the ray rule, here as everywhere, holds an absolute error
+    print(f"{label + ', the cone past condition 50':<34s} {len(rows) / len(r):12.1%} of the batch by the ray rule: "
+          f"{t_now:.2f} us a case, the general method on them {t_before:.2f} us: {t_before / t_now:.2f}x (best of 3 in "
+          f"turn); values within {np.max(np.abs(now[keep] / before[keep] - 1)):.1e} where p >= 1e-12 (below it within "
+          f"{np.max(np.abs(now[~keep] - before[~keep])):.0e} absolute); all certified: {bool(ok.all())}")
+
+
 def inside_by_hermite_beside_disk(label, mu, cov, radius):
     """The ray rule's cases with the mean inside the disk and condition number at least
     rays.HERMITE_CONDITION whose p the chord rule's Gauss–Hermite rules take
@@ -611,6 +647,8 @@ def main(seed: int = 2026):
     beside_peers("accuracy domain (hard cases)", *domain)
     split_by_method("elongated, by method", *elongated)
     split_by_method("accuracy domain, by method", *domain)
+    cone_beside_general("elongated", *elongated)
+    cone_beside_general("accuracy domain", *domain)
     inside_by_hermite_beside_disk("elongated, the ray rule", *elongated)
     inside_by_hermite_beside_disk("accuracy domain, the ray rule", *domain)
     chord_rule_stages("elongated, the chord rule's stages", *elongated)

@@ -40,6 +40,17 @@ from papf.planning import general
 # Largest condition number of Σ for which the ray rules are tried; beyond it the
 # integrand can be a needle in angle that a coarse rule might step over.
 MAX_CONDITION = 50.0
+# With the mean outside the disk (the cone), condition numbers up to MAX_CONE_CONDITION
+# where R ≤ MAX_CONE_RATIO σ_minor (2026-12-24): there the needle, the rays along the
+# major axis, is at least about σ_minor/R ≥ 1/20 of the cone across, which the 32-node
+# rule already samples; on 2·10⁶ such cases, the mean from 10⁻⁶ σ_minor to 30 σ_major
+# outside and 40 % of them with the major axis pointing at the disk, every one certified
+# at 59 nodes on average and within 1.8·10⁻¹² of the chord rule
+# (tests/test_collision_accuracy.py samples 20,000 of them). Beyond 10³ the determinant
+# formed here, sxx·syy − sxy², loses more than 10⁻¹³ to cancellation; beyond 20 σ_minor a
+# tenth of the cases exhaust the rule (256 intervals) before the general method takes them.
+MAX_CONE_CONDITION = 1e3
+MAX_CONE_RATIO = 20.0
 # Largest R/σ_minor for the ray rules of p, and for the circle rule of ∇p: beyond them the
 # mass sits on an arc or in a cone narrower than the finest node spacing, and a rule that
 # sees nothing at every node would certify a zero.
@@ -238,12 +249,14 @@ def probability(mu, cov, radius, complement, out, certified):
             certified[i] = True
             continue
         lam_min = det / lam_max
+        inside = mx * mx + my * my < R * R
         if (not (MIN_SCALE < lam_max < MAX_SCALE and det > MIN_SCALE * lam_max)
-                or lam_max * lam_max > MAX_CONDITION * det or R * R > MAX_RADIUS_RATIO**2 * lam_min
-                or R * R < MIN_RADIUS_RATIO**2 * lam_min):
+                or R * R > MAX_RADIUS_RATIO**2 * lam_min or R * R < MIN_RADIUS_RATIO**2 * lam_min
+                or (lam_max * lam_max > MAX_CONDITION * det
+                    and (inside or lam_max * lam_max > MAX_CONE_CONDITION * det
+                         or R * R > MAX_CONE_RATIO**2 * lam_min))):
             certified[i] = False
             continue
-        inside = mx * mx + my * my < R * R
         m, k00, k01, k11 = _frame(mx, my, sxx, sxy, syy, inside)
         norm = 1.0 / (_TWO_PI * math.sqrt(det))
         if inside:

@@ -637,7 +637,7 @@ def test_the_chord_rule_agrees_with_the_rule_before_its_curvature_bounds():
             out[i, 0], out[i, 1] = chords.probability(R, sa, sb, da, db)
             out[i, 2], out[i, 3] = chord_probability(R, sa, sb, da, db)
 
-    cases = _chord_cases(np.random.default_rng(1225), 15_000)
+    cases = _chord_cases(np.random.default_rng(1225), 18_000)  # 15,000 before the ray rule took more (2026-12-24)
     assert len(cases) >= 20_000
     out = np.empty((len(cases), 4))
     both(cases, out)
@@ -938,3 +938,70 @@ def test_the_ray_rule_does_not_pass_off_a_coarse_sum_that_is_accurate_by_luck(mu
     assert certified[0]
     assert abs(out[0] / want - 1) <= 1e-12, (out[0], want)
     assert abs(collision_probability(np.array(mu), np.array(cov), radius) / want - 1) <= 1e-12
+
+
+def _cone_cases(rng, n, max_condition=1e3, max_ratio=20.0):
+    """Means outside the disk, condition numbers from 50 to ``max_condition``, R from 0.01
+    to ``max_ratio`` σ_minor, the mean from 10⁻⁶ σ_minor to 30 σ_major outside the circle,
+    and 40 % of the beliefs with their major axis pointing at the disk (up to a spread of
+    10⁻³ to 1 of the angle the disk subtends): where a needle in angle would be."""
+    from references import rotated_covariances
+
+    cond = 10 ** rng.uniform(np.log10(50.0), np.log10(max_condition), n)
+    sb = 10 ** rng.uniform(-0.5, 0.5, n)
+    sa = sb / np.sqrt(cond)
+    radius = 10 ** rng.uniform(-2, np.log10(max_ratio), n) * sa
+    scale = 10 ** rng.uniform(-6, 1.5, n)
+    gap = np.where(rng.random(n) < 0.5, scale * sa, scale * sb)
+    distance, theta = radius + gap, rng.uniform(0, 2 * np.pi, n)
+    mu = np.stack([distance * np.cos(theta), distance * np.sin(theta)], 1)
+    spread = np.minimum(1.0, 3 * radius / distance) * rng.choice([1e-3, 1e-2, 0.1, 1.0], n)
+    angle = np.where(rng.random(n) < 0.4, theta + rng.normal(0, 1, n) * spread, rng.uniform(0, np.pi, n))
+    keep = gap**2 <= 2 * sb**2 * 750  # not in the far field, where p is 0 at once
+    return mu[keep], rotated_covariances(sa, sb, angle)[keep], radius[keep]
+
+
+def test_the_ray_rule_takes_elongated_beliefs_outside_the_disk_up_to_condition_1e3():
+    """The cone (mean outside the disk) is tried up to condition number 10³ where R ≤ 20
+    σ_minor (rays.MAX_CONE_CONDITION, MAX_CONE_RATIO, 2026-12-24; 50 before). On 20,000
+    such cases of another seed, a needle in angle among them (the major axis at the disk):
+    every one is certified and within 1e-11 of the chord rule (1.8e-12 on 2·10⁶ when
+    measured); and a belief past either limit, or with its mean inside, still goes to the
+    general method."""
+    import numba
+    from references import mp_major_axis_probability
+
+    from papf.planning import chords, general, rays
+
+    @numba.njit
+    def by_chords(m, c, r, out):
+        for i in range(r.shape[0]):
+            _, R, sa, sb, _, _, da, db, _, _ = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1],
+                                                                     c[i, 1, 1], r[i])
+            out[i] = chords.probability(R, sa, sb, da, db)[0]
+
+    mu, cov, radius = _cone_cases(np.random.default_rng(1232), 20_000)
+    out, certified = np.empty(len(radius)), np.empty(len(radius), bool)
+    rays.probability(mu, cov, radius, False, out, certified)
+    want = np.empty(len(radius))
+    by_chords(mu, cov, radius, want)
+    assert certified.all()
+    keep = want >= 1e-12
+    assert keep.sum() >= 10_000
+    assert np.max(np.abs(out[keep] / want[keep] - 1)) <= 1e-11
+    q, q_certified = np.empty(len(radius)), np.empty(len(radius), bool)
+    rays.probability(mu, cov, radius, True, q, q_certified)
+    assert q_certified.all() and np.max(np.abs(q - (1.0 - out))) <= 1e-15
+    # the needle itself: a 1:1000 belief 0.01 σ_minor outside, its major axis at the centre
+    cov = np.array([[1.0, 0.0], [0.0, 1e-3]])  # σ_major 1 along x, σ_minor 0.0316
+    for distance, r in ((0.2 + 1e-2 * 0.0316, 0.2), (0.6, 0.5), (5.0, 0.6)):
+        for m, c in ((np.array([[distance, 0.0]]), cov[None]), (np.array([[0.0, -distance]]), cov[None, ::-1, ::-1])):
+            rays.probability(m, np.ascontiguousarray(c), np.array([r]), False, out[:1], certified[:1])
+            reference = mp_major_axis_probability(m[0], c[0], r, dps=20)
+            assert reference > 1e-12 and certified[0], (distance, r)
+            assert abs(out[0] / reference - 1) <= 1e-11, (distance, r, out[0], reference)
+    for c, m, r in ((np.array([[1.0, 0.0], [0.0, 5e-4]]), [0.0, 1.0], 0.5),  # condition 2000
+                    (np.array([[1.0, 0.0], [0.0, 1e-2]]), [0.0, 4.0], 3.0),  # R = 30 σ_minor
+                    (np.array([[1.0, 0.0], [0.0, 1e-2]]), [0.0, 0.5], 1.0)):  # the mean inside
+        rays.probability(np.array([m]), c[None], np.array([r]), False, out[:1], certified[:1])
+        assert not certified[0]
