@@ -44,11 +44,12 @@ MAX_CONDITION = 50.0
 # where R ≤ MAX_CONE_RATIO σ_minor (2026-12-24): there the needle, the rays along the
 # major axis, is at least about σ_minor/R ≥ 1/20 of the cone across, which the 32-node
 # rule already samples; on 2·10⁶ such cases, the mean from 10⁻⁶ σ_minor to 30 σ_major
-# outside and 40 % of them with the major axis pointing at the disk, every one certified
-# at 59 nodes on average and within 1.8·10⁻¹² of the chord rule
-# (tests/test_collision_accuracy.py samples 20,000 of them). Beyond 10³ the determinant
-# formed here, sxx·syy − sxy², loses more than 10⁻¹³ to cancellation; beyond 20 σ_minor a
-# tenth of the cases exhaust the rule (256 intervals) before the general method takes them.
+# outside and 40 % of them with the major axis pointing at the disk, all but the 0.11 %
+# whose p is below ``SMALLEST`` are certified, within 1.8·10⁻¹² of the chord rule where
+# p ≥ 10⁻¹² and 5·10⁻¹¹ below (tests/test_collision_accuracy.py samples 20,000 of them).
+# Beyond 10³ the determinant formed here, sxx·syy − sxy², loses more than 10⁻¹³ to
+# cancellation; beyond 20 σ_minor most such cases exhaust the rule (256 intervals) before
+# the general method takes them, and one was passed off 5·10⁻⁹ away.
 MAX_CONE_CONDITION = 1e3
 MAX_CONE_RATIO = 20.0
 # Largest R/σ_minor for the ray rules of p, and for the circle rule of ∇p: beyond them the
@@ -69,9 +70,17 @@ MIN_SCALE, MAX_SCALE = 1e-100, 1e100
 RTOL = 1e-11
 SANITY = 1e-10
 SANITY_CIRCLE = 1e-8  # the gradient is wanted to ~1e-9 only
-# Below this a value counts as zero for the acceptance test (p < 1e-12 is not promised
-# relative accuracy; 1e-24 keeps it anyway for a further twelve decades).
+# Below this a value of the gradient's sums counts as zero for the acceptance test. The
+# sums of p and q have none since 2026-12-24: with it (1e-22) a p of 1e-25 to 1e-300 was
+# accepted wherever the rules agreed to 1e-22 of the sum's scale, and could be off by its
+# whole size (2.3e-57 for 3.4e-57), where the certified domain promises 1e-9 relative
+# down to 1e-300; now they are held to RTOL of their own value, and a value below
+# ``SMALLEST`` is left to the general method.
 ATOL = 1e-22
+# The smallest p (or q) the ray rules certify: below it the exponent clip MIN_EXPONENT
+# drops nodes within e^{-32} of the largest, and the general method, which keeps relative
+# accuracy down to the smallest normal double, takes the case.
+SMALLEST = 1e-290
 MAX_NODES = 512
 # Exponents are clipped so that underflow never produces subnormal numbers, which are
 # slow; e^{-700} ≈ 1e-304 is far below anything reported.
@@ -119,6 +128,23 @@ def _frame(mx, my, sxx, sxy, syy, inside):
 
 
 @numba.njit(cache=True)
+def _strip_exponent(R, m, k00, k01):
+    """z²/2 of a bound p ≤ e^{−z²/2}/2 for a mean outside the disk, m from its centre
+    (``_frame``'s basis), or 0 where the bound says nothing.
+
+    For any unit e, the disk projects onto an interval of half-width R around eᵀc, so
+    p ≤ P(eᵀX ≥ eᵀμ + eᵀ(c − μ) − R) = Φ̄(z), z = (eᵀ(c − μ) − R)/√(eᵀΣe). With e along
+    Σ⁻¹(c − μ), z = √(dᵀΣ⁻¹d) − R|Σ⁻¹d|/√(dᵀΣ⁻¹d), d = c − μ = m e0: the far field's
+    bound seen along the belief's own metric, which for an elongated belief beside the
+    disk is far tighter than the σ_major one. Beyond ``FAR_EXPONENT`` p is below half the
+    smallest double: exactly 0, where the cone's clipped exponents would leave a value the
+    general method had to redo (2026-12-24)."""
+    root = math.sqrt(k00)
+    z = m * root - R * math.hypot(k00, k01) / root
+    return 0.5 * z * z if z > 0.0 else 0.0
+
+
+@numba.njit(cache=True)
 def _cone_value(R, m, k00, k01, k11, sin_phi, cos_phi):
     s = (R / m) * sin_phi
     c = math.sqrt(1.0 - s * s)
@@ -134,7 +160,7 @@ def _cone_value(R, m, k00, k01, k11, sin_phi, cos_phi):
 
 
 @numba.njit(cache=True)
-def _converged(coarser, coarse, fine, scale, sanity):
+def _converged(coarser, coarse, fine, scale, sanity, atol):
     """Whether the trapezoid sum ``fine`` (n nodes) is within RTOL·scale of the integral.
 
     For a geometric rate, err(n) ≈ d₂·(d₂/d₁)² with d₂ = |T_n − T_{n/2}| and
@@ -144,12 +170,12 @@ def _converged(coarser, coarse, fine, scale, sanity):
     """
     d1 = abs(coarse - coarser)
     d2 = abs(fine - coarse)
-    if d2 > sanity * scale + ATOL:
+    if d2 > sanity * scale + atol:
         return False
     if d2 >= d1:
-        return d2 <= RTOL * scale + ATOL
+        return d2 <= RTOL * scale + atol
     ratio = d2 / d1
-    return d2 * ratio * ratio <= RTOL * scale + ATOL
+    return d2 * ratio * ratio <= RTOL * scale + atol
 
 
 @numba.njit(cache=True)
@@ -172,7 +198,7 @@ def _cone(R, m, k00, k01, k11):
     h = math.pi / n
     t0, t1, t2 = coarser * 4.0 * h, coarse * 2.0 * h, total * h
     while True:
-        if _converged(t0, t1, t2, abs(t2), SANITY):
+        if _converged(t0, t1, t2, abs(t2), SANITY, 0.0):
             return t2, True
         if 2 * n > MAX_NODES // 2:
             return t2, False
@@ -219,7 +245,7 @@ def _disk(R, m, k00, k01, k11, complement):
     h = _TWO_PI / n
     t0, t1, t2 = coarser * 4.0 * h, coarse * 2.0 * h, total * h
     while True:
-        if _converged(t0, t1, t2, abs(t2), SANITY):
+        if _converged(t0, t1, t2, abs(t2), SANITY, 0.0):
             return t2, True
         if 2 * n > MAX_NODES:
             return t2, False
@@ -268,9 +294,15 @@ def probability(mu, cov, radius, complement, out, certified):
                     continue
             value, ok = _disk(R, m, k00, k01, k11, complement)
             value *= norm
+            ok = ok and value >= SMALLEST
+        elif _strip_exponent(R, m, k00, k01) > FAR_EXPONENT:  # p rounds to 0 (see _strip_exponent)
+            out[i] = 1.0 if complement else 0.0
+            certified[i] = True
+            continue
         else:
             value, ok = _cone(R, m, k00, k01, k11)
             value *= norm
+            ok = ok and value >= SMALLEST
             if complement:
                 value = 1.0 - value  # p < 1/2 with the mean outside: no digits lost
         out[i] = min(max(value, 0.0), 1.0)
@@ -341,8 +373,8 @@ def gradient(mu, cov, radius, out, certified):
         ok = False
         while True:
             scale = math.hypot(x2, y2) + 1e-3 * mass
-            if (_converged(x0, x1, x2, scale, SANITY_CIRCLE)
-                    and _converged(y0, y1, y2, scale, SANITY_CIRCLE)):
+            if (_converged(x0, x1, x2, scale, SANITY_CIRCLE, ATOL)
+                    and _converged(y0, y1, y2, scale, SANITY_CIRCLE, ATOL)):
                 ok = True
                 break
             if 2 * n > MAX_NODES:

@@ -966,8 +966,8 @@ def test_the_ray_rule_takes_elongated_beliefs_outside_the_disk_up_to_condition_1
     σ_minor (rays.MAX_CONE_CONDITION, MAX_CONE_RATIO, 2026-12-24; 50 before). On 20,000
     such cases of another seed, a needle in angle among them (the major axis at the disk):
     every one is certified and within 1e-11 of the chord rule (1.8e-12 on 2·10⁶ when
-    measured); and a belief past either limit, or with its mean inside, still goes to the
-    general method."""
+    measured; the few whose p is below 1e-290 are the general method's); and a belief past
+    either limit, or with its mean inside, still goes to the general method."""
     import numba
     from references import mp_major_axis_probability
 
@@ -985,13 +985,14 @@ def test_the_ray_rule_takes_elongated_beliefs_outside_the_disk_up_to_condition_1
     rays.probability(mu, cov, radius, False, out, certified)
     want = np.empty(len(radius))
     by_chords(mu, cov, radius, want)
-    assert certified.all()
+    # every case but those whose p is below rays.SMALLEST (left to the general method)
+    assert certified[want >= 1e-280].all() and (~certified).sum() <= 0.005 * len(radius)
     keep = want >= 1e-12
     assert keep.sum() >= 10_000
     assert np.max(np.abs(out[keep] / want[keep] - 1)) <= 1e-11
     q, q_certified = np.empty(len(radius)), np.empty(len(radius), bool)
     rays.probability(mu, cov, radius, True, q, q_certified)
-    assert q_certified.all() and np.max(np.abs(q - (1.0 - out))) <= 1e-15
+    assert np.array_equal(q_certified, certified) and np.max(np.abs(q - (1.0 - out))[certified]) <= 1e-15
     # the needle itself: a 1:1000 belief 0.01 σ_minor outside, its major axis at the centre
     cov = np.array([[1.0, 0.0], [0.0, 1e-3]])  # σ_major 1 along x, σ_minor 0.0316
     for distance, r in ((0.2 + 1e-2 * 0.0316, 0.2), (0.6, 0.5), (5.0, 0.6)):
@@ -1005,3 +1006,39 @@ def test_the_ray_rule_takes_elongated_beliefs_outside_the_disk_up_to_condition_1
                     (np.array([[1.0, 0.0], [0.0, 1e-2]]), [0.0, 0.5], 1.0)):  # the mean inside
         rays.probability(np.array([m]), c[None], np.array([r]), False, out[:1], certified[:1])
         assert not certified[0]
+
+
+def test_the_ray_rule_keeps_relative_accuracy_for_tiny_probabilities():
+    """The certified domain promises 1e-9 relative for every p down to 1e-300. The ray
+    rule's sums were accepted within 1e-22 of their scale (rays.ATOL), so a p of 1e-25 to
+    1e-300 could be off by its whole size (2.3e-57 for 3.4e-57, 1.0e-32 for 6.0e-33, on the
+    elongated benchmark set of seed 2026); since 2026-12-24 they are held to 1e-11 of their
+    own value, a value below rays.SMALLEST goes to the general method, and a mean outside
+    whose strip bound p ≤ e^{−z²/2}/2 (rays._strip_exponent) is below half the smallest
+    double gives 0 at once. On elongated cases of another seed, every p from 1e-300 to
+    1e-12 that the ray rule certifies is within 1e-10 of the general method (which keeps
+    relative accuracy down to the smallest normal double), and so is what
+    collision_probability returns; 3 of them against 30-digit mpmath; and every exact 0
+    of the strip bound is a p that rounds to 0."""
+    from references import elongated_cases, mp_major_axis_probability
+
+    from papf.planning import rays
+
+    _, m, c, r = _prepare(*elongated_cases(np.random.default_rng(1233), 40_000))
+    out, certified = np.empty(len(r)), np.empty(len(r), bool)
+    rays.probability(m, c, r, False, out, certified)
+    reference = probability_of_all(m, c, r, False)
+    tiny = certified & (reference >= 1e-300) & (reference <= 1e-12)
+    assert tiny.sum() >= 2000
+    assert np.max(np.abs(out[tiny] / reference[tiny] - 1)) <= 1e-10
+    returned = collision_probability(m, c, r)
+    small = (reference >= 1e-300) & (reference <= 1e-12)
+    assert np.max(np.abs(returned[small] / reference[small] - 1)) <= 1e-10
+    for i in np.random.default_rng(1234).choice(np.flatnonzero(tiny & (reference < 1e-30)), size=3, replace=False):
+        want = mp_major_axis_probability(m[i], c[i], r[i], dps=30)
+        assert abs(out[i] / want - 1) <= 1e-10, (out[i], want)
+    lam_max = 0.5 * (c[:, 0, 0] + c[:, 1, 1]) + np.hypot(0.5 * (c[:, 0, 0] - c[:, 1, 1]), c[:, 0, 1])
+    gap = np.hypot(m[:, 0], m[:, 1]) - r
+    zero = certified & (out == 0.0) & (gap * gap <= 2.0 * lam_max * rays.FAR_EXPONENT)  # not the far field's
+    assert zero.sum() >= 500
+    assert np.all(reference[zero] < 1e-320)
