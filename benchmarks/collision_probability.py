@@ -197,8 +197,9 @@ def inside_by_hermite_beside_disk(label, mu, cov, radius):
         for i in range(r.shape[0]):
             sxx, sxy, syy = c[i, 0, 0], c[i, 0, 1], c[i, 1, 1]
             mm, k00, k01, k11 = rays._frame(m[i, 0], m[i, 1], sxx, sxy, syy, True)
-            value, ok = rays._disk(r[i], mm, k00, k01, k11, False)
-            out[i] = value / (2.0 * math.pi * math.sqrt(sxx * syy - sxy * sxy)) if ok else math.nan
+            norm = 1.0 / (2.0 * math.pi * math.sqrt(sxx * syy - sxy * sxy))
+            value, ok = rays._disk(r[i], mm, k00, k01, k11, False, rays.P_FLOOR / norm)
+            out[i] = value * norm if ok else math.nan
 
     _, m, c, r = _prepare(mu, cov, radius)
     out, certified = np.empty(len(r)), np.empty(len(r), bool)

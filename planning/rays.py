@@ -44,9 +44,9 @@ MAX_CONDITION = 50.0
 # where R ≤ MAX_CONE_RATIO σ_minor (2026-12-24): there the needle, the rays along the
 # major axis, is at least about σ_minor/R ≥ 1/20 of the cone across, which the 32-node
 # rule already samples; on 2·10⁶ such cases, the mean from 10⁻⁶ σ_minor to 30 σ_major
-# outside and 40 % of them with the major axis pointing at the disk, all but the 0.11 %
-# whose p is below ``SMALLEST`` are certified, within 1.8·10⁻¹² of the chord rule where
-# p ≥ 10⁻¹² and 5·10⁻¹¹ below (tests/test_collision_accuracy.py samples 20,000 of them).
+# outside and 40 % of them with the major axis pointing at the disk, every one is
+# certified, within 1.8·10⁻¹² of the chord rule where p ≥ 10⁻¹² (and within ``P_FLOOR``
+# below; tests/test_collision_accuracy.py samples 20,000 of them).
 # Beyond 10³ the determinant formed here, sxx·syy − sxy², loses more than 10⁻¹³ to
 # cancellation; beyond 20 σ_minor most such cases exhaust the rule (256 intervals) before
 # the general method takes them, and one was passed off 5·10⁻⁹ away.
@@ -70,17 +70,16 @@ MIN_SCALE, MAX_SCALE = 1e-100, 1e100
 RTOL = 1e-11
 SANITY = 1e-10
 SANITY_CIRCLE = 1e-8  # the gradient is wanted to ~1e-9 only
-# Below this a value of the gradient's sums counts as zero for the acceptance test. The
-# sums of p and q have none since 2026-12-24: with it (1e-22) a p of 1e-25 to 1e-300 was
-# accepted wherever the rules agreed to 1e-22 of the sum's scale, and could be off by its
-# whole size (2.3e-57 for 3.4e-57), where the certified domain promises 1e-9 relative
-# down to 1e-300; now they are held to RTOL of their own value, and a value below
-# ``SMALLEST`` is left to the general method.
+# Below this a value of the gradient's sums counts as zero for the acceptance test.
 ATOL = 1e-22
-# The smallest p (or q) the ray rules certify: below it the exponent clip MIN_EXPONENT
-# drops nodes within e^{-32} of the largest, and the general method, which keeps relative
-# accuracy down to the smallest normal double, takes the case.
-SMALLEST = 1e-290
+# The sums of p and q are accepted within RTOL of their value or P_FLOOR absolute, of p
+# itself (the floor of the unnormalised sums is P_FLOOR·2π√|Σ|, so the same in any units):
+# relative accuracy 1e-9 holds for p from 1e-15 up, and a smaller p is within 1e-24. Until
+# 2026-12-24 the floor was ATOL of the unnormalised sum, 1e-22/(2π√|Σ|) of p in the
+# caller's units: with σ of a micrometre in metres a floor of 1.6e-11, so that the same
+# belief gave p 1.6 % apart in metres and in micrometres, and below the floor any p could
+# be off by its whole size.
+P_FLOOR = 1e-24
 MAX_NODES = 512
 # Exponents are clipped so that underflow never produces subnormal numbers, which are
 # slow; e^{-700} ≈ 1e-304 is far below anything reported.
@@ -179,7 +178,7 @@ def _converged(coarser, coarse, fine, scale, sanity, atol):
 
 
 @numba.njit(cache=True)
-def _cone(R, m, k00, k01, k11):
+def _cone(R, m, k00, k01, k11, atol):
     """∫ over φ in [−π/2, π/2] (without the 1/(2π√|Σ|) factor), and whether certified.
 
     Node j of the n-interval rule is φ = −π/2 + πj/n; with the 512-point circle table,
@@ -198,7 +197,7 @@ def _cone(R, m, k00, k01, k11):
     h = math.pi / n
     t0, t1, t2 = coarser * 4.0 * h, coarse * 2.0 * h, total * h
     while True:
-        if _converged(t0, t1, t2, abs(t2), SANITY, 0.0):
+        if _converged(t0, t1, t2, abs(t2), SANITY, atol):
             return t2, True
         if 2 * n > MAX_NODES // 2:
             return t2, False
@@ -229,7 +228,7 @@ def _disk_value(R, m, k00, k01, k11, c, s, complement):
 
 
 @numba.njit(cache=True)
-def _disk(R, m, k00, k01, k11, complement):
+def _disk(R, m, k00, k01, k11, complement, atol):
     """∫ over ψ in [0, 2π) (without the 1/(2π√|Σ|) factor), and whether certified."""
     n = 64
     stride = MAX_NODES // n
@@ -245,7 +244,7 @@ def _disk(R, m, k00, k01, k11, complement):
     h = _TWO_PI / n
     t0, t1, t2 = coarser * 4.0 * h, coarse * 2.0 * h, total * h
     while True:
-        if _converged(t0, t1, t2, abs(t2), SANITY, 0.0):
+        if _converged(t0, t1, t2, abs(t2), SANITY, atol):
             return t2, True
         if 2 * n > MAX_NODES:
             return t2, False
@@ -292,17 +291,15 @@ def probability(mu, cov, radius, complement, out, certified):
                     out[i] = min(max(value, 0.0), 1.0)
                     certified[i] = True
                     continue
-            value, ok = _disk(R, m, k00, k01, k11, complement)
+            value, ok = _disk(R, m, k00, k01, k11, complement, P_FLOOR / norm)
             value *= norm
-            ok = ok and value >= SMALLEST
         elif _strip_exponent(R, m, k00, k01) > FAR_EXPONENT:  # p rounds to 0 (see _strip_exponent)
             out[i] = 1.0 if complement else 0.0
             certified[i] = True
             continue
         else:
-            value, ok = _cone(R, m, k00, k01, k11)
+            value, ok = _cone(R, m, k00, k01, k11, P_FLOOR / norm)
             value *= norm
-            ok = ok and value >= SMALLEST
             if complement:
                 value = 1.0 - value  # p < 1/2 with the mean outside: no digits lost
         out[i] = min(max(value, 0.0), 1.0)

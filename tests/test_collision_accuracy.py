@@ -839,8 +839,8 @@ def test_an_elongated_belief_inside_the_disk_is_taken_by_the_chords_gauss_hermit
         for i in range(r.shape[0]):
             sxx, sxy, syy = c[i, 0, 0], c[i, 0, 1], c[i, 1, 1]
             mm, k00, k01, k11 = rays._frame(m[i, 0], m[i, 1], sxx, sxy, syy, True)
-            value, ok = rays._disk(r[i], mm, k00, k01, k11, complement)
             norm = 1.0 / (2.0 * math.pi * math.sqrt(sxx * syy - sxy * sxy))  # as rays.probability forms it
+            value, ok = rays._disk(r[i], mm, k00, k01, k11, complement, rays.P_FLOOR / norm)
             out[i] = min(max(value * norm, 0.0), 1.0) if ok else math.nan
 
     _, m, c, r = _prepare(*elongated_cases(np.random.default_rng(1229), 20_000, max_condition=50.0))
@@ -966,8 +966,8 @@ def test_the_ray_rule_takes_elongated_beliefs_outside_the_disk_up_to_condition_1
     σ_minor (rays.MAX_CONE_CONDITION, MAX_CONE_RATIO, 2026-12-24; 50 before). On 20,000
     such cases of another seed, a needle in angle among them (the major axis at the disk):
     every one is certified and within 1e-11 of the chord rule (1.8e-12 on 2·10⁶ when
-    measured; the few whose p is below 1e-290 are the general method's); and a belief past
-    either limit, or with its mean inside, still goes to the general method."""
+    measured); and a belief past either limit, or with its mean inside, still goes to the
+    general method."""
     import numba
     from references import mp_major_axis_probability
 
@@ -985,14 +985,13 @@ def test_the_ray_rule_takes_elongated_beliefs_outside_the_disk_up_to_condition_1
     rays.probability(mu, cov, radius, False, out, certified)
     want = np.empty(len(radius))
     by_chords(mu, cov, radius, want)
-    # every case but those whose p is below rays.SMALLEST (left to the general method)
-    assert certified[want >= 1e-280].all() and (~certified).sum() <= 0.005 * len(radius)
+    assert certified.all()
     keep = want >= 1e-12
     assert keep.sum() >= 10_000
     assert np.max(np.abs(out[keep] / want[keep] - 1)) <= 1e-11
     q, q_certified = np.empty(len(radius)), np.empty(len(radius), bool)
     rays.probability(mu, cov, radius, True, q, q_certified)
-    assert np.array_equal(q_certified, certified) and np.max(np.abs(q - (1.0 - out))[certified]) <= 1e-15
+    assert q_certified.all() and np.max(np.abs(q - (1.0 - out))) <= 1e-15
     # the needle itself: a 1:1000 belief 0.01 σ_minor outside, its major axis at the centre
     cov = np.array([[1.0, 0.0], [0.0, 1e-3]])  # σ_major 1 along x, σ_minor 0.0316
     for distance, r in ((0.2 + 1e-2 * 0.0316, 0.2), (0.6, 0.5), (5.0, 0.6)):
@@ -1008,37 +1007,43 @@ def test_the_ray_rule_takes_elongated_beliefs_outside_the_disk_up_to_condition_1
         assert not certified[0]
 
 
-def test_the_ray_rule_keeps_relative_accuracy_for_tiny_probabilities():
-    """The certified domain promises 1e-9 relative for every p down to 1e-300. The ray
-    rule's sums were accepted within 1e-22 of their scale (rays.ATOL), so a p of 1e-25 to
-    1e-300 could be off by its whole size (2.3e-57 for 3.4e-57, 1.0e-32 for 6.0e-33, on the
-    elongated benchmark set of seed 2026); since 2026-12-24 they are held to 1e-11 of their
-    own value, a value below rays.SMALLEST goes to the general method, and a mean outside
-    whose strip bound p ≤ e^{−z²/2}/2 (rays._strip_exponent) is below half the smallest
-    double gives 0 at once. On elongated cases of another seed, every p from 1e-300 to
-    1e-12 that the ray rule certifies is within 1e-10 of the general method (which keeps
-    relative accuracy down to the smallest normal double), and so is what
-    collision_probability returns; 3 of them against 30-digit mpmath; and every exact 0
-    of the strip bound is a p that rounds to 0."""
-    from references import elongated_cases, mp_major_axis_probability
+def test_the_ray_rule_is_the_same_in_any_units_and_holds_tiny_p_to_an_absolute_floor():
+    """The ray rule accepted its sums within 1e-22 of their unnormalised scale (rays.ATOL),
+    a floor of 1e-22/(2π√|Σ|) on p in the caller's units: the same beliefs gave p 1.6 %
+    apart in metres and in micrometres (σ of about 1e-6), and 7.6 % at 1e-12, for p above
+    1e-12; and below the floor a p could be off by its whole size. Since 2026-12-24 the
+    floor is on p itself (rays.P_FLOOR, 1e-24): on elongated cases of another seed, scaled
+    by 10⁻³⁰ to 10³⁰, p ≥ 1e-12 is the same within 1e-11; p from 1e-15 up is within 1e-10
+    of the general method (which keeps relative accuracy down to the smallest normal
+    double) and a smaller p within 1e-24 of it, also through collision_probability; and
+    where the strip bound (rays._strip_exponent) gives 0 at once, p rounds to 0."""
+    from references import elongated_cases
 
     from papf.planning import rays
 
-    _, m, c, r = _prepare(*elongated_cases(np.random.default_rng(1233), 40_000))
+    mu, cov, radius = elongated_cases(np.random.default_rng(1233), 40_000)
+    p = collision_probability(mu, cov, radius)
+    keep = p >= 1e-12
+    for scale in (1e-30, 1e-6, 1e6, 1e30):
+        scaled = collision_probability(mu * scale, cov * scale**2, radius * scale)
+        assert np.max(np.abs(scaled[keep] / p[keep] - 1)) <= 1e-11, scale  # the inputs' own rounding, amplified near the edge
+    _, m, c, r = _prepare(mu, cov, radius)
     out, certified = np.empty(len(r)), np.empty(len(r), bool)
     rays.probability(m, c, r, False, out, certified)
     reference = probability_of_all(m, c, r, False)
-    tiny = certified & (reference >= 1e-300) & (reference <= 1e-12)
-    assert tiny.sum() >= 2000
-    assert np.max(np.abs(out[tiny] / reference[tiny] - 1)) <= 1e-10
-    returned = collision_probability(m, c, r)
-    small = (reference >= 1e-300) & (reference <= 1e-12)
-    assert np.max(np.abs(returned[small] / reference[small] - 1)) <= 1e-10
-    for i in np.random.default_rng(1234).choice(np.flatnonzero(tiny & (reference < 1e-30)), size=3, replace=False):
-        want = mp_major_axis_probability(m[i], c[i], r[i], dps=30)
-        assert abs(out[i] / want - 1) <= 1e-10, (out[i], want)
+    above = certified & (reference >= 1e-15)
+    below = certified & (reference < 1e-15)
+    assert below.sum() >= 2000
+    assert np.max(np.abs(out[above] / reference[above] - 1)) <= 1e-10
+    assert np.max(np.abs(out[below] - reference[below])) <= rays.P_FLOOR
+    small = reference < 1e-15
+    assert np.max(np.abs(p[small] - reference[small])) <= rays.P_FLOOR
     lam_max = 0.5 * (c[:, 0, 0] + c[:, 1, 1]) + np.hypot(0.5 * (c[:, 0, 0] - c[:, 1, 1]), c[:, 0, 1])
     gap = np.hypot(m[:, 0], m[:, 1]) - r
-    zero = certified & (out == 0.0) & (gap * gap <= 2.0 * lam_max * rays.FAR_EXPONENT)  # not the far field's
+    strip = np.zeros(len(r))
+    for i in np.flatnonzero(certified & (gap > 0) & (gap * gap <= 2.0 * lam_max * rays.FAR_EXPONENT)):
+        mm, k00, k01, _ = rays._frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1], c[i, 1, 1], False)
+        strip[i] = rays._strip_exponent(r[i], mm, k00, k01)
+    zero = strip > rays.FAR_EXPONENT  # beyond the far field's reach, by the strip bound
     assert zero.sum() >= 500
-    assert np.all(reference[zero] < 1e-320)
+    assert np.all(out[zero] == 0.0) and np.all(reference[zero] < 1e-320)
