@@ -139,12 +139,10 @@ def split_by_method(label, mu, cov, radius):
           f"the rest by the general method at {per_case['general method'] * 1e6:.2f} us a case")
 
 
-def cone_beside_general(label, mu, cov, radius):
-    """The cases the ray rule takes since 2026-12-24, means outside the disk with condition
-    number above rays.MAX_CONDITION (up to MAX_CONE_CONDITION, R ≤ MAX_CONE_RATIO σ_minor),
-    by the ray rule beside the general method on the same cases (the code path before),
-    in turn, best of 3, with the largest difference of their values."""
-    from papf.planning import general, rays
+def _ray_batch(mu, cov, radius):
+    """A batch flattened, the ray rule's verdict on each case, and each case's λ_max,
+    determinant and gap (the boundary's distance from the mean, > 0 outside)."""
+    from papf.planning import rays
 
     _, m, c, r = _prepare(mu, cov, radius)
     out, certified = np.empty(len(r)), np.empty(len(r), bool)
@@ -152,6 +150,17 @@ def cone_beside_general(label, mu, cov, radius):
     lam_max = 0.5 * (c[:, 0, 0] + c[:, 1, 1]) + np.hypot(0.5 * (c[:, 0, 0] - c[:, 1, 1]), c[:, 0, 1])
     det = c[:, 0, 0] * c[:, 1, 1] - c[:, 0, 1] ** 2
     gap = np.hypot(m[:, 0], m[:, 1]) - r
+    return m, c, r, certified, lam_max, det, gap
+
+
+def cone_beside_general(label, mu, cov, radius):
+    """The cases the ray rule takes since 2026-12-24, means outside the disk with condition
+    number above rays.MAX_CONDITION (up to MAX_CONE_CONDITION, R ≤ MAX_CONE_RATIO σ_minor),
+    by the ray rule beside the general method on the same cases (the code path before),
+    in turn, best of 3, with the largest difference of their values."""
+    from papf.planning import general, rays
+
+    m, c, r, certified, lam_max, det, gap = _ray_batch(mu, cov, radius)
     rows = np.flatnonzero(certified & (lam_max**2 > rays.MAX_CONDITION * det) & (gap * gap <= 2.0 * lam_max * rays.FAR_EXPONENT))
     args = tuple(np.ascontiguousarray(a[rows]) for a in (m, c, r))
     every = np.arange(len(rows))
@@ -201,12 +210,7 @@ def inside_by_hermite_beside_disk(label, mu, cov, radius):
             value, ok = rays._disk(r[i], mm, k00, k01, k11, False, rays.P_FLOOR / norm)
             out[i] = value * norm if ok else math.nan
 
-    _, m, c, r = _prepare(mu, cov, radius)
-    out, certified = np.empty(len(r)), np.empty(len(r), bool)
-    rays.probability(m, c, r, False, out, certified)
-    lam_max = 0.5 * (c[:, 0, 0] + c[:, 1, 1]) + np.hypot(0.5 * (c[:, 0, 0] - c[:, 1, 1]), c[:, 0, 1])
-    det = c[:, 0, 0] * c[:, 1, 1] - c[:, 0, 1] ** 2
-    gap = np.hypot(m[:, 0], m[:, 1]) - r
+    m, c, r, certified, lam_max, det, gap = _ray_batch(mu, cov, radius)
     candidates = np.flatnonzero(certified & (gap < 0) & (gap * gap <= 2.0 * lam_max * rays.FAR_EXPONENT)
                                 & (lam_max**2 >= rays.HERMITE_CONDITION * det))
     taken = np.array([i for i in candidates
