@@ -18,7 +18,10 @@ no error function. What is left is an integral over the ray's angle:
 
 Periodic analytic integrands make the trapezoid rule converge geometrically, and the rules
 with half and a quarter of the nodes (nested, so free) measure the rate: a case is
-accepted when the extrapolated error is below ``RTOL`` (see ``_converged``).
+accepted when the extrapolated error is below ``RTOL`` of the value or ``P_FLOOR`` of p
+(see ``_converged``). The rules are tried up to condition number ``MAX_CONDITION``, and
+the cone up to ``MAX_CONE_CONDITION`` where R ≤ ``MAX_CONE_RATIO`` σ_minor; a mean outside
+whose strip bound (:func:`_strip_exponent`) puts p below half the smallest double gives 0.
 Cases the rule does not certify within ``MAX_NODES`` are flagged, and the caller computes
 them by the general chord method. The gradient is the boundary integral
 ∇_p p = R ∮ N(R u(θ); μ_δ, Σ) u(θ) dθ, an entire periodic integrand, by the same rule.
