@@ -400,6 +400,17 @@ def by_hermite(R, sa, sb, da, db):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def interior_by_hermite(R, sa, sb, da, db):
+    """:func:`by_hermite`'s (p, agreed, difference) where the case is :func:`interior`;
+    (nan, False, inf) where it is not: the one place that decides whether those rules may
+    take a case (the chord rule here, q from the chords and the ray rule's mean inside in
+    :mod:`papf.planning.general`)."""
+    if not interior(R, sa, sb, da, db):
+        return math.nan, False, math.inf
+    return by_hermite(R, sa, sb, da, db)
+
+
+@numba.njit(cache=True, error_model="numpy")
 def probability(R, sa, sb, da, db):
     """(p, converged) in the eigenframe: minor/major standard deviations sa ≤ sb and the
     offsets da, db of the mean along them (lengths of order 1). An :func:`interior` case
@@ -414,10 +425,9 @@ def probability(R, sa, sb, da, db):
 def probability_and_difference(R, sa, sb, da, db):
     """(p, converged, difference) of :func:`probability`: ``difference`` is the Gauss–Hermite
     rules' (:func:`by_hermite`) where they took the case, inf where the window's rules did."""
-    if interior(R, sa, sb, da, db):
-        p, agreed, difference = by_hermite(R, sa, sb, da, db)
-        if agreed:
-            return p, True, difference
+    p, agreed, difference = interior_by_hermite(R, sa, sb, da, db)
+    if agreed:
+        return p, True, difference
     p, ok, t_mode, t_lo, t_hi, peak = by_trapezoid(R, sa, sb, da, db)
     if not ok:
         p, ok = adaptive_on_window(t_mode, t_lo, t_hi, peak, R, sa, sb, da, db)

@@ -129,9 +129,7 @@ def complement_from_chords(R, sa, sb, da, db):
     exact: p > 1/2.) An elongated belief well inside the disk, its circle 2–3 σ_major away
     along its major axis, is such a case with q from about 10⁻⁴ to 10⁻²: 26 evaluations of
     error functions where the circle takes its critical points, windows and two rules."""
-    if not chords.interior(R, sa, sb, da, db):
-        return math.nan, False
-    p, agreed, difference = chords.by_hermite(R, sa, sb, da, db)
+    p, agreed, difference = chords.interior_by_hermite(R, sa, sb, da, db)
     return p, agreed and complement_certified(p, difference, R, sa)
 
 
@@ -145,9 +143,7 @@ def interior_probability(mx, my, sxx, sxy, syy, R):
     where its own periodic rule needs 130 to 290 nodes on average and these rules 26
     evaluations of D."""
     k, R, sa, sb, uax, uay, da, db, gap, edge = _scaled_frame(mx, my, sxx, sxy, syy, R)
-    if not chords.interior(R, sa, sb, da, db):
-        return math.nan, False
-    p, agreed, _ = chords.by_hermite(R, sa, sb, da, db)
+    p, agreed, _ = chords.interior_by_hermite(R, sa, sb, da, db)
     return p, agreed
 
 

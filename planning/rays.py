@@ -285,15 +285,15 @@ def probability(mu, cov, radius, complement, out, certified):
                          or R * R > MAX_CONE_RATIO**2 * lam_min))):
             certified[i] = False
             continue
+        if inside and not complement and lam_max * lam_max >= HERMITE_CONDITION * det:
+            value, taken = general.interior_probability(mx, my, sxx, sxy, syy, R)
+            if taken:  # before the ray frame, which it does not need
+                out[i] = min(max(value, 0.0), 1.0)
+                certified[i] = True
+                continue
         m, k00, k01, k11 = _frame(mx, my, sxx, sxy, syy, inside)
         norm = 1.0 / (_TWO_PI * math.sqrt(det))
         if inside:
-            if not complement and lam_max * lam_max >= HERMITE_CONDITION * det:
-                value, taken = general.interior_probability(mx, my, sxx, sxy, syy, R)
-                if taken:
-                    out[i] = min(max(value, 0.0), 1.0)
-                    certified[i] = True
-                    continue
             value, ok = _disk(R, m, k00, k01, k11, complement, P_FLOOR / norm)
             value *= norm
         elif _strip_exponent(R, m, k00, k01) > FAR_EXPONENT:  # p rounds to 0 (see _strip_exponent)
