@@ -153,6 +153,71 @@ def _ray_batch(mu, cov, radius):
     return m, c, r, certified, lam_max, det, gap
 
 
+def ray_rule_accuracy(seed):
+    """What the ray rule's limits and acceptance rest on, against the chord rule (the
+    general method's, independent of it): the needle cases of the cone past condition 50
+    (references.cone_cases, 10⁶ of them), the same generator beyond MAX_CONE_RATIO (the
+    cone alone, as if the limit were lifted), every certified case of 300,000 of the
+    elongated and stress sets, and one batch in four sets of units."""
+    import math
+
+    import numba
+    from references import cone_cases
+
+    from papf.planning import chords, general, rays
+
+    @numba.njit
+    def by_chords(m, c, r, out):
+        for i in range(r.shape[0]):
+            _, R, sa, sb, _, _, da, db, _, _ = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1],
+                                                                     c[i, 1, 1], r[i])
+            out[i] = chords.probability(R, sa, sb, da, db)[0]
+
+    @numba.njit
+    def cone_alone(m, c, r, out, ok):
+        for i in range(r.shape[0]):
+            sxx, sxy, syy = c[i, 0, 0], c[i, 0, 1], c[i, 1, 1]
+            mm, k00, k01, k11 = rays._frame(m[i, 0], m[i, 1], sxx, sxy, syy, False)
+            norm = 1.0 / (2.0 * math.pi * math.sqrt(sxx * syy - sxy * sxy))
+            value, ok[i] = rays._cone(r[i], mm, k00, k01, k11, rays.P_FLOOR / norm)
+            out[i] = value * norm
+
+    def worst(got, want, rows):
+        keep = rows & (want >= 1e-12)
+        return np.max(np.abs(got[keep] / want[keep] - 1)) if keep.any() else 0.0
+
+    rng = np.random.default_rng(seed + 3)
+    for label, (lo, hi), cone in (("needles, R <= 20 s_minor", (0.01, 20.0), False),
+                                  ("needles, R 20-200 s_minor", (20.0, 200.0), True)):
+        mu, cov, radius = cone_cases(rng, 1_000_000 if not cone else 100_000, min_ratio=lo, max_ratio=hi)
+        got, ok = np.empty(len(radius)), np.empty(len(radius), bool)
+        if cone:
+            cone_alone(mu, cov, radius, got, ok)
+        else:
+            rays.probability(mu, cov, radius, False, got, ok)
+        want = np.empty(len(radius))
+        by_chords(mu, cov, radius, want)
+        print(f"{'ray rule, ' + label:<34s} {len(radius):12,d} cases (condition 50-1e3, the mean outside"
+              f"{', the cone alone' if cone else ''}): {ok.mean():.1%} certified, within {worst(got, want, ok):.1e} of "
+              f"the chord rule where p >= 1e-12")
+    for label, batch in (("elongated", elongated_cases(rng, 300_000)), ("accuracy domain", random_cases(rng, 300_000))):
+        _, m, c, r = _prepare(*batch)
+        got, ok = np.empty(len(r)), np.empty(len(r), bool)
+        rays.probability(m, c, r, False, got, ok)
+        want = probability_of_all(m, c, r, False)
+        below = ok & (want < 1e-15)
+        print(f"{'ray rule, ' + label:<34s} {ok.mean():12.1%} of 300,000 certified, within {worst(got, want, ok):.1e} "
+              f"of the chord rule where p >= 1e-12 and {np.max(np.abs(got[below] - want[below])):.0e} absolute "
+              f"below 1e-15")
+    mu, cov, radius = elongated_cases(rng, 100_000)
+    p = collision_probability(mu, cov, radius)
+    keep = p >= 1e-12
+    apart = max(np.max(np.abs(collision_probability(mu * s, cov * s * s, radius * s)[keep] / p[keep] - 1))
+                for s in (1e-30, 1e-6, 1e6, 1e30))
+    print(f"{'units, elongated':<34s} {keep.sum():12,d} cases with p >= 1e-12, lengths scaled by 1e-30 to 1e30: "
+          f"within {apart:.1e} of themselves")
+
+
 def cone_beside_general(label, mu, cov, radius):
     """The cases the ray rule takes since 2026-12-24, means outside the disk with condition
     number above rays.MAX_CONDITION (up to MAX_CONE_CONDITION, R ≤ MAX_CONE_RATIO σ_minor),
@@ -653,6 +718,7 @@ def main(seed: int = 2026):
     split_by_method("elongated, by method", *elongated)
     split_by_method("accuracy domain, by method", *domain)
     cone_beside_general("elongated", *elongated)
+    ray_rule_accuracy(seed)
     cone_beside_general("accuracy domain", *domain)
     inside_by_hermite_beside_disk("elongated, the ray rule", *elongated)
     inside_by_hermite_beside_disk("accuracy domain, the ray rule", *domain)

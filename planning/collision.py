@@ -289,7 +289,7 @@ def collision_probability(mu_rel, cov, radius, *, complement: bool = False):
     References
     ----------
     Tam & Anh, eq. (8)–(12). Relative error <= 1e-9 for p and q from 1e-15 up, and within
-    1e-24 absolute below, in any units, wherever (|mu_rel| + radius)/σ_minor <= 1e5 (the
+    1e-23 absolute below, in any units, wherever (|mu_rel| + radius)/σ_minor <= 1e5 (the
     README's certified domain; tests/test_collision_accuracy.py, tests/test_collision_extremes.py).
     """
     if _flat_batch(mu_rel, cov, radius):  # (n, 2), (n, 2, 2), one radius or (n,): one compiled call

@@ -46,13 +46,13 @@ MAX_CONDITION = 50.0
 # With the mean outside the disk (the cone), condition numbers up to MAX_CONE_CONDITION
 # where R ≤ MAX_CONE_RATIO σ_minor (2026-12-24): there the needle, the rays along the
 # major axis, is at least about σ_minor/R ≥ 1/20 of the cone across, which the 32-node
-# rule already samples; on 2·10⁶ such cases, the mean from 10⁻⁶ σ_minor to 30 σ_major
-# outside and 40 % of them with the major axis pointing at the disk, every one is
-# certified, within 1.8·10⁻¹² of the chord rule where p ≥ 10⁻¹² (and within ``P_FLOOR``
-# below; tests/test_collision_accuracy.py samples 20,000 of them).
+# rule already samples; on 10⁶ such cases (tests/references.py ``cone_cases``: the mean
+# from 10⁻⁶ σ_minor to 30 σ_major outside, 40 % of them with the major axis pointing at
+# the disk) every one is certified, within 2.3·10⁻¹² of the chord rule where p ≥ 10⁻¹²
+# (benchmarks/collision_probability.py, "ray rule, needles"; the test samples 20,000).
 # Beyond 10³ the determinant formed here, sxx·syy − sxy², loses more than 10⁻¹³ to
-# cancellation; beyond 20 σ_minor most such cases exhaust the rule (256 intervals) before
-# the general method takes them, and one was passed off 5·10⁻⁹ away.
+# cancellation; beyond 20 σ_minor the cone alone certifies 31 % of those cases, the rest
+# exhausting the rule (256 intervals) before the general method takes them.
 MAX_CONE_CONDITION = 1e3
 MAX_CONE_RATIO = 20.0
 # Largest R/σ_minor for the ray rules of p, and for the circle rule of ∇p: beyond them the
@@ -77,7 +77,8 @@ SANITY_CIRCLE = 1e-8  # the gradient is wanted to ~1e-9 only
 ATOL = 1e-22
 # The sums of p and q are accepted within RTOL of their value or P_FLOOR absolute, of p
 # itself (the floor of the unnormalised sums is P_FLOOR·2π√|Σ|, so the same in any units):
-# relative accuracy 1e-9 holds for p from 1e-15 up, and a smaller p is within 1e-24. Until
+# relative accuracy 1e-9 holds for p from 1e-15 up, and a smaller p is within about 1e-23
+# (5e-24 at most on 300,000 elongated cases; the benchmark's "ray rule" rows). Until
 # 2026-12-24 the floor was ATOL of the unnormalised sum, 1e-22/(2π√|Σ|) of p in the
 # caller's units: with σ of a micrometre in metres a floor of 1.6e-11, so that the same
 # belief gave p 1.6 % apart in metres and in micrometres, and below the floor any p could

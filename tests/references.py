@@ -124,6 +124,25 @@ def rotated_covariances(sa, sb, angle):
     return cov
 
 
+def cone_cases(rng: np.random.Generator, n: int, *, max_condition=1e3, min_ratio=0.01, max_ratio=20.0):
+    """Means outside the disk, condition numbers from 50 to ``max_condition``, R from
+    ``min_ratio`` to ``max_ratio`` σ_minor, the mean from 10⁻⁶ σ_minor to 30 σ_major outside
+    the circle, and 40 % of the beliefs with their major axis pointing at the disk (up to a spread of
+    10⁻³ to 1 of the angle the disk subtends): where a needle in angle would be."""
+    cond = 10 ** rng.uniform(np.log10(50.0), np.log10(max_condition), n)
+    sb = 10 ** rng.uniform(-0.5, 0.5, n)
+    sa = sb / np.sqrt(cond)
+    radius = 10 ** rng.uniform(np.log10(min_ratio), np.log10(max_ratio), n) * sa
+    scale = 10 ** rng.uniform(-6, 1.5, n)
+    gap = np.where(rng.random(n) < 0.5, scale * sa, scale * sb)
+    distance, theta = radius + gap, rng.uniform(0, 2 * np.pi, n)
+    mu = np.stack([distance * np.cos(theta), distance * np.sin(theta)], 1)
+    spread = np.minimum(1.0, 3 * radius / distance) * rng.choice([1e-3, 1e-2, 0.1, 1.0], n)
+    angle = np.where(rng.random(n) < 0.4, theta + rng.normal(0, 1, n) * spread, rng.uniform(0, np.pi, n))
+    keep = gap**2 <= 2 * sb**2 * 750  # not in the far field, where p is 0 at once
+    return mu[keep], rotated_covariances(sa, sb, angle)[keep], radius[keep]
+
+
 def chord_cases(mu, cov, radius):
     """The eigenframe (R, σ_a, σ_b, d_a, d_b), each an array, of the cases of a batch that
     the general method integrates along chords: not certified by the ray rule, not in the
