@@ -162,16 +162,11 @@ def ray_rule_accuracy(seed):
     import math
 
     import numba
-    from references import cone_cases
+    from references import chord_rule_of_cases, cone_cases
 
-    from papf.planning import chords, general, rays
+    from papf.planning import rays
 
-    @numba.njit
-    def by_chords(m, c, r, out):
-        for i in range(r.shape[0]):
-            _, R, sa, sb, _, _, da, db, _, _ = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1],
-                                                                     c[i, 1, 1], r[i])
-            out[i] = chords.probability(R, sa, sb, da, db)[0]
+    by_chords = chord_rule_of_cases()
 
     @numba.njit
     def cone_alone(m, c, r, out, ok):

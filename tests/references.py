@@ -817,3 +817,22 @@ def half_angle_chord_offsets():
         return t_minus_da, h, h_minus_db
 
     return offsets
+
+
+def chord_rule_of_cases():
+    """A compiled ``f(mu, cov, radius, out)``: p of each case of a flat batch by the chord
+    rule alone (papf.planning.chords in the eigenframe of papf.planning.general), the
+    reference the ray rule's wider domain is measured against in the tests and the
+    benchmark."""
+    import numba
+
+    from papf.planning import chords, general
+
+    @numba.njit
+    def by_chords(m, c, r, out):
+        for i in range(r.shape[0]):
+            _, R, sa, sb, _, _, da, db, _, _ = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1],
+                                                                     c[i, 1, 1], r[i])
+            out[i] = chords.probability(R, sa, sb, da, db)[0]
+
+    return by_chords

@@ -947,17 +947,11 @@ def test_the_ray_rule_takes_elongated_beliefs_outside_the_disk_up_to_condition_1
     every one is certified and within 1e-11 of the chord rule (1.8e-12 on 2·10⁶ when
     measured); and a belief past either limit, or with its mean inside, still goes to the
     general method."""
-    import numba
-    from references import cone_cases, mp_major_axis_probability
+    from references import chord_rule_of_cases, cone_cases, mp_major_axis_probability
 
-    from papf.planning import chords, general, rays
+    from papf.planning import rays
 
-    @numba.njit
-    def by_chords(m, c, r, out):
-        for i in range(r.shape[0]):
-            _, R, sa, sb, _, _, da, db, _, _ = general._scaled_frame(m[i, 0], m[i, 1], c[i, 0, 0], c[i, 0, 1],
-                                                                     c[i, 1, 1], r[i])
-            out[i] = chords.probability(R, sa, sb, da, db)[0]
+    by_chords = chord_rule_of_cases()
 
     mu, cov, radius = cone_cases(np.random.default_rng(1232), 20_000)
     out, certified = np.empty(len(radius)), np.empty(len(radius), bool)
